@@ -1,0 +1,87 @@
+"""The neutral tetrahedral mesh that passes from meshing to the thermal solve and the reduction.
+
+gmsh stays inside :mod:`fem3d.mesh`; everything after it sees this frozen dataclass of arrays.
+
+Boundary roles (keys of ``TetMesh.facets``), by convention:
+
+- ``{part}_air``: faces of ``part`` exposed to air (convection, radiation);
+- ``nut1_bore``, ``nut2_bore``: the nut raceway surfaces (nut side of the nut-screw gap);
+- ``screw_under_nut1``, ``screw_under_nut2``: screw surface facing each nut bore;
+- ``screw_band``: screw lateral surface over the working band (overlaps other screw roles);
+- ``table_top``: upper face of the table (heat pad; also part of ``table_air``);
+- ``{a}__{b}``: faces of part ``a`` touching part ``b`` (``nut1__table``, ``nut1__spacer``,
+  ``spacer__nut2``, ``screw__bearing_fixed``, ...).  For a bonded pair (shared nodes) only one of
+  ``a__b``/``b__a`` exists; for a pair joined by a contact conductance both exist and are listed in
+  ``interfaces``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Interface:
+    """Two facet groups that match node for node (a contact-conductance pair).
+
+    ``outer_nodes[i]`` and ``inner_nodes[i]`` are corresponding nodes; mapping the facets of
+    ``outer_role`` through that correspondence gives the facets of ``inner_role``.  The
+    conductance acts per unit area of the outer face (DESIGN 3.3).
+    """
+
+    outer_role: str
+    inner_role: str
+    outer_nodes: np.ndarray  # (P,) int
+    inner_nodes: np.ndarray  # (P,) int
+
+
+@dataclass(frozen=True)
+class TetMesh:
+    """P1 tetrahedral mesh with named parts and boundary roles.
+
+    Attributes
+    ----------
+    points_m : ndarray, shape (N, 3)
+        node coordinates [m], x along the screw axis.
+    tets : ndarray, shape (M, 4)
+        node indices of each tetrahedron (positive orientation).
+    tet_part : ndarray, shape (M,)
+        index into ``part_names`` of each tetrahedron.
+    part_names : tuple of str
+        solid names (``screw``, ``nut1``, ...).
+    facets : dict of str to ndarray, shape (K, 3)
+        boundary triangles per role.
+    interfaces : tuple of Interface
+        contact-conductance pairs whose facets match node for node.
+    """
+
+    points_m: np.ndarray
+    tets: np.ndarray
+    tet_part: np.ndarray
+    part_names: tuple[str, ...]
+    facets: dict[str, np.ndarray] = field(default_factory=dict)
+    interfaces: tuple[Interface, ...] = ()
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.points_m.shape[0])
+
+    @property
+    def n_tets(self) -> int:
+        return int(self.tets.shape[0])
+
+    def part_index(self, name: str) -> int:
+        try:
+            return self.part_names.index(name)
+        except ValueError:
+            raise KeyError(f"part {name!r} not in mesh; parts: {list(self.part_names)}") from None
+
+    def tet_volumes_m3(self) -> np.ndarray:
+        p = self.points_m[self.tets]
+        return np.abs(np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])) / 6.0
+
+    def facet_areas_m2(self, role: str) -> np.ndarray:
+        p = self.points_m[self.facets[role]]
+        return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)

@@ -1,0 +1,338 @@
+"""The ball-screw specification: frozen dataclasses with units in every field name.
+
+Lengths in the spec are in millimetres (``_mm``), forces in newtons, temperatures in degrees
+Celsius; the ``*_m`` properties give SI values for the solvers.  Geometry convention (DESIGN 2):
+the screw axis is +x, x = 0 is the screw end at the fixed bearing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from ._fields import choice, num, opt, seq
+
+CONVECTION_CORRELATIONS = (
+    "rotating_cylinder",  # reference eqs. 3.7-3.10, Nu = 0.664 Re^0.5 Pr^0.33
+    "rotating_shaft",  # Nu = 0.133 Re^(2/3) Pr^(1/3) (Kendoush / Becker, rotating shaft in still air)
+    "combined",  # reference eq. 3.11: Nu^3 = Nu_forced^3 + Nu_free^3, Morgan's C and p
+    "free",  # free convection of a horizontal cylinder, Morgan (reference eq. 3.15)
+)
+
+
+@dataclass(frozen=True)
+class Material:
+    thermal_conductivity_W_per_mK: float = num(gt=0, le=5000)
+    youngs_modulus_GPa: float = num(gt=0, le=2000)
+    poisson_ratio: float = num(ge=0, lt=0.5)
+    thermal_expansion_per_K: float = num(ge=0, le=1e-3)
+    density_kg_per_m3: float = num(gt=0, le=30000)
+    specific_heat_J_per_kgK: float = num(gt=0, le=1e5)
+    emissivity: float = num(ge=0, le=1)
+
+
+@dataclass(frozen=True)
+class Screw:
+    outer_diameter_mm: float = num(gt=0, doc="thread crest (land) diameter; the thermal surface")
+    pitch_diameter_mm: float = num(gt=0, doc="ball-centre circle diameter d0")
+    root_diameter_mm: float = num(gt=0, doc="core diameter for the beam cross-section")
+    length_mm: float = num(gt=0)
+    lead_mm: float = num(gt=0)
+    material: str = "steel"
+    bearing_seat_diameter_mm: float | None = opt(gt=0, doc="journal diameter at both ends")
+    bearing_seat_fixed_length_mm: float = num(0.0, ge=0, doc="journal at x = 0 (fixed bearing)")
+    bearing_seat_floating_length_mm: float = num(0.0, ge=0, doc="journal at x = L")
+
+
+@dataclass(frozen=True)
+class Balls:
+    diameter_mm: float = num(gt=0)
+    count_per_nut: int | None = opt(gt=0, doc="given ball count per nut (overrides spacing)")
+    spacing_mm: float | None = opt(gt=0, doc="centre-to-centre distance along the helix")
+
+
+@dataclass(frozen=True)
+class Nut:
+    x_start_mm: float = num(doc="nut end face nearer to x = 0")
+    length_mm: float = num(gt=0, doc="overall length including the flange")
+    outer_diameter_mm: float = num(gt=0)
+    bore_diameter_mm: float = num(gt=0, doc="land diameter of the nut bore (raceway surface)")
+    turns: float = num(gt=0, doc="loaded turns per circuit")
+    circuits: int = num(1, ge=1)
+    flange_diameter_mm: float | None = opt(gt=0)
+    flange_length_mm: float | None = opt(gt=0)
+    flange_at: str = choice("start", options=("start", "end"))
+    material: str = "steel"
+
+    @property
+    def x_end_mm(self) -> float:
+        return self.x_start_mm + self.length_mm
+
+    @property
+    def has_flange(self) -> bool:
+        return self.flange_diameter_mm is not None
+
+    @property
+    def body_range_mm(self) -> tuple[float, float]:
+        """Axial range of the cylindrical body (nut without its flange)."""
+        if not self.has_flange:
+            return (self.x_start_mm, self.x_end_mm)
+        if self.flange_at == "start":
+            return (self.x_start_mm + self.flange_length_mm, self.x_end_mm)
+        return (self.x_start_mm, self.x_end_mm - self.flange_length_mm)
+
+
+@dataclass(frozen=True)
+class Spacer:
+    outer_diameter_mm: float = num(gt=0)
+    bore_diameter_mm: float = num(gt=0)
+    material: str = "steel"
+
+
+@dataclass(frozen=True)
+class Table:
+    """Table block above the nuts; it houses nut 1 over [x_start, x_start + length]."""
+
+    x_start_mm: float = num()
+    length_mm: float = num(gt=0)
+    width_mm: float = num(gt=0, doc="extent in y, centred on the axis")
+    bottom_z_mm: float = num(doc="lower face, below the axis (negative)")
+    top_z_mm: float = num(gt=0, doc="upper face above the axis")
+    material: str = "steel"
+
+
+@dataclass(frozen=True)
+class BearingHousing:
+    """A ring around a bearing seat of the screw (the bearing and its housing lumped)."""
+
+    outer_diameter_mm: float = num(gt=0)
+    length_mm: float = num(gt=0)
+    material: str = "steel"
+
+
+@dataclass(frozen=True)
+class Contact:
+    contact_angle_deg: float = num(45.0, gt=0, lt=90)
+    screw_conformity: float = num(0.54, gt=0.5, le=0.7, doc="groove radius / ball diameter")
+    nut_conformity: float = num(0.54, gt=0.5, le=0.7, doc="groove radius / ball diameter")
+
+
+@dataclass(frozen=True)
+class Preload:
+    force_N: float = num(gt=0, doc="axial preload carried by each nut at zero external load")
+
+
+@dataclass(frozen=True)
+class FrictionTorqueCurve:
+    rpm: tuple[float, ...] = seq(ge=0)
+    torque_Nm: tuple[float, ...] = seq(ge=0)
+
+
+@dataclass(frozen=True)
+class Operation:
+    rpm: float = num(ge=0, le=20000)
+    ambient_C: float = num(20.0, ge=-50, le=100)
+    reference_temperature_C: float | None = opt(
+        ge=-50, le=100, doc="temperature at which the preload was set (default: ambient)"
+    )
+    friction_torque: FrictionTorqueCurve | None = None
+    friction_coefficient: float | None = opt(ge=0, le=1, doc="mu in M = F_n mu r_c (eq. 3.6)")
+    action_radius_mm: float | None = opt(gt=0, doc="r_c in eq. 3.6 (default: d0 / 2)")
+    heat_partition_nut: float = num(0.5, ge=0, le=1, doc="share Q_n / Q_ns (eq. 3.4)")
+    stroke_mm: float = num(0.0, ge=0, doc="travel of the nut pair, centred on its position")
+    bearing_heat_fixed_W: float = num(0.0, ge=0)
+    bearing_heat_floating_W: float = num(0.0, ge=0)
+    heat_pad_W: float = num(0.0, ge=0, doc="heating mat on the table top (reference sec. 6.2)")
+
+    @property
+    def ref_temperature_C(self) -> float:
+        return self.ambient_C if self.reference_temperature_C is None else self.reference_temperature_C
+
+
+@dataclass(frozen=True)
+class Convection:
+    """Convection per surface group: a correlation name or a fixed h in W/(m2 K)."""
+
+    screw: float | str = choice("rotating_cylinder", options=CONVECTION_CORRELATIONS)
+    nuts: float | str = choice("combined", options=CONVECTION_CORRELATIONS)
+    other: float | str = choice("free", options=CONVECTION_CORRELATIONS)
+
+
+@dataclass(frozen=True)
+class Air:
+    conductivity_W_per_mK: float = num(0.0262, gt=0)
+    kinematic_viscosity_m2_per_s: float = num(1.57e-5, gt=0)
+    prandtl: float = num(0.71, gt=0)
+
+
+@dataclass(frozen=True)
+class Thermal:
+    nut_screw_conductance_W_per_m2K: float = num(gt=0, doc="per unit nut-bore area (DESIGN 3.3)")
+    nut_table_conductance_W_per_m2K: float | None = opt(gt=0, doc="absent: bonded")
+    spacer_nut_conductance_W_per_m2K: float | None = opt(gt=0, doc="absent: bonded")
+    bearing_screw_conductance_W_per_m2K: float | None = opt(gt=0, doc="absent: bonded")
+    convection: Convection = field(default_factory=Convection)
+    radiation: bool = True
+    air: Air = field(default_factory=Air)
+    max_iterations: int = num(30, ge=1, le=1000)
+    tolerance_K: float = num(1e-6, gt=0)
+
+
+@dataclass(frozen=True)
+class Mesh:
+    size_mm: float = num(gt=0, doc="global target element size")
+    nut_size_mm: float = num(gt=0, doc="element size at the nuts and the screw under them")
+    threads: int = num(1, ge=1, le=64, doc="gmsh threads (1 keeps meshes reproducible)")
+
+
+@dataclass(frozen=True)
+class Beam:
+    element_size_mm: float = num(gt=0, doc="bar element length away from the balls")
+    bodies: str = choice("elastic", options=("elastic", "rigid"))
+    fixed_bearing_stiffness_N_per_um: float | None = opt(gt=0, doc="absent: rigid support")
+    thermal_increments: int = num(10, ge=1, le=1000)
+    max_newton_iterations: int = num(50, ge=1)
+    tolerance_N: float = num(1e-6, gt=0)
+
+
+@dataclass(frozen=True)
+class Loads:
+    force_N: tuple[float, ...] = seq(doc="external axial load steps on nut 1")
+    thermal: bool = True
+
+
+@dataclass(frozen=True)
+class TemperatureSensor:
+    name: str
+    component: str = choice(
+        options=("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating")
+    )
+    x_mm: float = num()
+
+
+@dataclass(frozen=True)
+class Sensors:
+    displacement_x_mm: float | None = opt(doc="where nut 1 to screw displacement is read")
+    temperature: tuple[TemperatureSensor, ...] = seq(tuple)
+
+
+PART_NAMES = ("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating")
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    screw: Screw
+    balls: Balls
+    nut1: Nut
+    nut2: Nut
+    contact: Contact
+    preload: Preload
+    operation: Operation
+    thermal: Thermal
+    mesh: Mesh
+    beam: Beam
+    loads: Loads
+    materials: dict[str, Material]
+    spacer: Spacer | None = None
+    table: Table | None = None
+    bearing_fixed: BearingHousing | None = None
+    bearing_floating: BearingHousing | None = None
+    sensors: Sensors = field(default_factory=Sensors)
+
+    # ----------------------------------------------------------------- derived geometry
+    @property
+    def parts(self) -> tuple[str, ...]:
+        """Names of the solids present, in a fixed order."""
+        return tuple(p for p in PART_NAMES if p in ("screw", "nut1", "nut2") or getattr(self, p) is not None)
+
+    def material_of(self, part: str) -> Material:
+        obj = self.screw if part == "screw" else getattr(self, part)
+        return self.materials[obj.material]
+
+    @property
+    def lead_angle_rad(self) -> float:
+        """Lead angle phi = atan(lead / (pi d0)) (reference Figure 12)."""
+        return math.atan(self.screw.lead_mm / (math.pi * self.screw.pitch_diameter_mm))
+
+    @property
+    def spacer_range_mm(self) -> tuple[float, float]:
+        return (self.nut1.x_end_mm, self.nut2.x_start_mm)
+
+    def thread_range_mm(self, nut: str) -> tuple[float, float]:
+        """Axial range of the loaded turns of ``nut``, centred on the nut body."""
+        n = getattr(self, nut)
+        a, b = n.body_range_mm
+        thread = n.turns * n.circuits * self.screw.lead_mm
+        mid = 0.5 * (a + b)
+        return (mid - 0.5 * thread, mid + 0.5 * thread)
+
+    def balls_per_nut(self, nut: str) -> int:
+        """Ball count: given, or loaded helix length / ball spacing (one ball per spacing)."""
+        if self.balls.count_per_nut is not None:
+            return self.balls.count_per_nut
+        n = getattr(self, nut)
+        spacing = self.balls.spacing_mm if self.balls.spacing_mm is not None else self.balls.diameter_mm
+        helix_per_turn = math.pi * self.screw.pitch_diameter_mm / math.cos(self.lead_angle_rad)
+        return int(math.floor(n.turns * helix_per_turn / spacing)) * n.circuits
+
+    @property
+    def working_band_mm(self) -> tuple[float, float]:
+        """Screw surface swept by the nut pair over the stroke (reference Figure 7)."""
+        half = 0.5 * self.operation.stroke_mm
+        lo = max(self.nut1.x_start_mm - half, self.seat_fixed_end_mm)
+        hi = min(self.nut2.x_end_mm + half, self.seat_floating_start_mm)
+        return (lo, hi)
+
+    @property
+    def seat_fixed_end_mm(self) -> float:
+        return self.screw.bearing_seat_fixed_length_mm if self.screw.bearing_seat_diameter_mm else 0.0
+
+    @property
+    def seat_floating_start_mm(self) -> float:
+        L = self.screw.length_mm
+        return L - self.screw.bearing_seat_floating_length_mm if self.screw.bearing_seat_diameter_mm else L
+
+    def part_range_mm(self, part: str) -> tuple[float, float]:
+        """Axial extent of a part."""
+        if part == "screw":
+            return (0.0, self.screw.length_mm)
+        if part in ("nut1", "nut2"):
+            n = getattr(self, part)
+            return (n.x_start_mm, n.x_end_mm)
+        if part == "spacer":
+            return self.spacer_range_mm
+        if part == "table":
+            return (self.table.x_start_mm, self.table.x_start_mm + self.table.length_mm)
+        if part == "bearing_fixed":
+            return (0.0, self.bearing_fixed.length_mm)
+        if part == "bearing_floating":
+            L = self.screw.length_mm
+            return (L - self.bearing_floating.length_mm, L)
+        raise KeyError(part)
+
+    # ----------------------------------------------------------------- transforms
+    def replace(self, **changes) -> "Spec":
+        """A copy with top-level sections replaced, re-validated."""
+        from .load import validate
+
+        return validate(dataclasses.replace(self, **changes))
+
+    def with_preload(self, force_N: float) -> "Spec":
+        return self.replace(preload=dataclasses.replace(self.preload, force_N=force_N))
+
+    def with_value(self, path: str, value) -> "Spec":
+        """A copy with the dotted field ``path`` (``nut1.length_mm``) set to ``value``."""
+        from .load import spec_from_dict
+        from ._fields import to_dict
+
+        data = to_dict(self)
+        keys = path.split(".")
+        node = data
+        for k in keys[:-1]:
+            if k not in node or not isinstance(node[k], dict):
+                node[k] = {}
+            node = node[k]
+        node[keys[-1]] = value
+        return spec_from_dict(data)
