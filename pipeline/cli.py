@@ -1,0 +1,117 @@
+"""The ``ballscrew`` command line: a thin layer over the Python API.
+
+``main(argv)`` returns an exit code: 0 success, 2 bad input (spec or measurements; one line on
+stderr naming the field), 1 an internal failure (the stage is named).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from spec import SpecError
+
+log = logging.getLogger("ballscrew")
+
+
+class StageError(RuntimeError):
+    """A pipeline stage failed; ``stage`` names it."""
+
+    def __init__(self, stage: str, message: str):
+        self.stage = stage
+        super().__init__(f"stage '{stage}' failed: {message}")
+
+
+def _cmd_cad(args) -> int:
+    import spec as spec_mod
+    from cad import build_assembly, export_step, part_volumes_mm3
+
+    from .outdir import atomic_output_dir
+
+    s = spec_mod.load(args.spec)
+    try:
+        assembly = build_assembly(s)
+    except SpecError:
+        raise
+    except Exception as exc:
+        raise StageError("cad", str(exc)) from exc
+    with atomic_output_dir(args.out) as tmp:
+        export_step(assembly, tmp / "assembly.step")
+    volumes = part_volumes_mm3(assembly)
+    print(f"wrote {args.out}/assembly.step")
+    print(f"{'part':<18}{'volume_mm3':>16}")
+    for name, vol in volumes.items():
+        print(f"{name:<18}{vol:>16.1f}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ballscrew",
+        description="Thermal-elastic model of a preloaded double-nut ball screw.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--verbose", "-v", action="store_true", help="show solver logs")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    c = sub.add_parser(
+        "cad",
+        help="build the CAD assembly and write assembly.step",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    c.add_argument("spec", help="spec file (TOML; lengths in mm)")
+    c.add_argument("--out", required=True, help="output folder (replaced atomically)")
+    c.set_defaults(func=_cmd_cad)
+
+    for register in _extra_commands():
+        register(sub)
+    return p
+
+
+def _extra_commands():
+    """Subcommands contributed by later stages (imported lazily so that `cad` stays light)."""
+    out = []
+    try:
+        from . import run_cmd
+
+        out.append(run_cmd.add_subcommands)
+    except ImportError as exc:  # the stage is not installed in this checkout
+        log.debug("run commands unavailable: %s", exc)
+    try:
+        from gap import cli as gap_cli
+
+        out.append(gap_cli.add_subcommands)
+    except ImportError as exc:
+        log.debug("gap commands unavailable: %s", exc)
+    return out
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.func(args) or 0)
+    except (SpecError, FileNotFoundError, ValueError) as exc:
+        # bad input: SpecError, MeasurementError and the like subclass ValueError; stages wrap
+        # their internal failures in StageError, so a ValueError here is the user's input
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except StageError as exc:
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted; no output written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

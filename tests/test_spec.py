@@ -1,0 +1,136 @@
+"""Spec loading: the examples load, and each kind of bad spec raises an error naming the field."""
+
+import copy
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import spec
+from spec import SpecError
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+REF = EXAMPLES / "reference_bench.toml"
+
+
+def ref_dict():
+    return tomllib.loads(REF.read_text())
+
+
+def load_modified(path, value, delete=False):
+    data = copy.deepcopy(ref_dict())
+    node = data
+    keys = path.split(".")
+    for k in keys[:-1]:
+        node = node[k]
+    if delete:
+        del node[keys[-1]]
+    else:
+        node[keys[-1]] = value
+    return spec.spec_from_dict(data)
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
+def test_examples_load(path):
+    s = spec.load(path)
+    assert s.parts[:3] == ("screw", "nut1", "nut2")
+    assert s.balls_per_nut("nut1") >= 3
+
+
+def test_reference_bench_values_from_the_thesis():
+    s = spec.load(REF)  # thesis Table 1
+    assert s.screw.pitch_diameter_mm == 40.0
+    assert s.screw.lead_mm == 10.0
+    assert s.balls.diameter_mm == 6.0
+    assert s.preload.force_N == 4200.0
+    assert set(s.parts) >= {"spacer", "table", "bearing_fixed"}
+
+
+def test_derived_geometry_closed_forms():
+    s = spec.load(REF)
+    # lead angle tan(phi) = lead / (pi d0)
+    assert math.isclose(math.tan(s.lead_angle_rad), 10.0 / (math.pi * 40.0), rel_tol=1e-12)
+    # balls per circuit: floor(turns * helix length per turn / spacing)
+    per_turn = math.hypot(math.pi * 40.0, 10.0)
+    assert s.balls_per_nut("nut1") == 2 * math.floor(2.5 * per_turn / 6.0)
+    a, b = s.thread_range_mm("nut1")
+    assert math.isclose(b - a, 2.5 * 2 * 10.0)
+
+
+def test_unknown_key_suggests_nearest():
+    with pytest.raises(SpecError, match=r"nut1\.lenght_mm.*did you mean 'length_mm'"):
+        load_modified("nut1.lenght_mm", 80.0)
+
+
+def test_unknown_section_suggests_nearest():
+    with pytest.raises(SpecError, match=r"did you mean 'thermal'"):
+        load_modified("thermall", {})
+
+
+def test_missing_required_key():
+    with pytest.raises(SpecError, match=r"screw\.lead_mm: is required"):
+        load_modified("screw.lead_mm", None, delete=True)
+
+
+def test_wrong_type():
+    with pytest.raises(SpecError, match=r"nut1\.length_mm: got 'long'.*expected a number"):
+        load_modified("nut1.length_mm", "long")
+
+
+def test_non_finite():
+    with pytest.raises(SpecError, match=r"operation\.rpm: got nan; expected a finite number"):
+        load_modified("operation.rpm", float("nan"))
+
+
+def test_out_of_range():
+    with pytest.raises(SpecError, match=r"contact\.contact_angle_deg: got 95.0; allowed: > 0 and < 90"):
+        load_modified("contact.contact_angle_deg", 95.0)
+
+
+def test_bad_choice():
+    with pytest.raises(SpecError, match=r"beam\.bodies: got 'soft'; allowed: 'elastic', 'rigid'"):
+        load_modified("beam.bodies", "soft")
+
+
+def test_nut_off_the_screw():
+    with pytest.raises(SpecError, match=r"nut2\.x_start_mm.*must lie on the threaded screw"):
+        load_modified("nut2.x_start_mm", 950.0)
+
+
+def test_nuts_overlapping():
+    data = ref_dict()
+    data["nut2"]["x_start_mm"] = 490.0
+    del data["spacer"]
+    with pytest.raises(SpecError, match=r"nut2\.x_start_mm.*nuts overlapping"):
+        spec.spec_from_dict(data)
+
+
+def test_bore_not_larger_than_screw():
+    with pytest.raises(SpecError, match=r"nut1\.bore_diameter_mm: got 39.0; must be larger than screw\.outer_diameter_mm"):
+        load_modified("nut1.bore_diameter_mm", 39.0)
+
+
+def test_ball_larger_than_groove_allows():
+    with pytest.raises(SpecError, match=r"balls\.diameter_mm: got 7.0; larger than the groove allows"):
+        load_modified("balls.diameter_mm", 7.0)
+
+
+def test_unknown_material():
+    with pytest.raises(SpecError, match=r"nut2\.material: got 'bronze'"):
+        load_modified("nut2.material", "bronze")
+
+
+def test_with_value_returns_validated_copy():
+    s = spec.load(REF)
+    t = s.with_value("nut1.length_mm", 90.0)
+    assert t.nut1.length_mm == 90.0 and s.nut1.length_mm == 84.0
+    with pytest.raises(SpecError, match="nuts overlapping"):
+        s.with_value("nut1.length_mm", 110.0)
+
+
+def test_spec_is_frozen():
+    s = spec.load(REF)
+    with pytest.raises(Exception):
+        s.preload = None
+    assert s.with_preload(3000.0).preload.force_N == 3000.0
