@@ -85,3 +85,41 @@ class TetMesh:
     def facet_areas_m2(self, role: str) -> np.ndarray:
         p = self.points_m[self.facets[role]]
         return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+def save_npz(mesh: TetMesh, path) -> None:
+    """Store a mesh losslessly (arrays, role names, interfaces) in one ``.npz`` file."""
+    arrays = {
+        "points_m": mesh.points_m,
+        "tets": mesh.tets,
+        "tet_part": mesh.tet_part,
+        "part_names": np.array(mesh.part_names, dtype=str),
+        "roles": np.array(list(mesh.facets), dtype=str),
+        "n_interfaces": np.array(len(mesh.interfaces)),
+    }
+    for i, role in enumerate(mesh.facets):
+        arrays[f"facets_{i}"] = mesh.facets[role]
+    for i, itf in enumerate(mesh.interfaces):
+        arrays[f"itf_{i}_roles"] = np.array([itf.outer_role, itf.inner_role], dtype=str)
+        arrays[f"itf_{i}_outer"] = itf.outer_nodes
+        arrays[f"itf_{i}_inner"] = itf.inner_nodes
+    np.savez_compressed(path, **arrays)
+
+
+def load_npz(path) -> TetMesh:
+    """Read a mesh written by :func:`save_npz`."""
+    with np.load(path, allow_pickle=False) as z:
+        roles = [str(r) for r in z["roles"]]
+        facets = {r: z[f"facets_{i}"] for i, r in enumerate(roles)}
+        interfaces = tuple(
+            Interface(str(z[f"itf_{i}_roles"][0]), str(z[f"itf_{i}_roles"][1]), z[f"itf_{i}_outer"], z[f"itf_{i}_inner"])
+            for i in range(int(z["n_interfaces"]))
+        )
+        return TetMesh(
+            points_m=z["points_m"],
+            tets=z["tets"],
+            tet_part=z["tet_part"],
+            part_names=tuple(str(p) for p in z["part_names"]),
+            facets=facets,
+            interfaces=interfaces,
+        )
