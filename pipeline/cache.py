@@ -1,0 +1,77 @@
+"""Content-addressed stage cache.
+
+A stage's key is the hash of exactly the spec sections it reads (plus a per-stage code version),
+so a rerun with an unchanged spec reuses the mesh and the field, and a changed load step reuses
+everything up to the beam.  Entries are written atomically (temporary folder, then rename).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from spec._fields import to_dict
+
+# bump when a stage's numerics change so stale entries are not reused
+STAGE_VERSIONS = {"mesh": 1, "thermal": 1}
+
+MESH_SECTIONS = ("screw", "balls", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating", "mesh", "thermal", "operation")
+THERMAL_SECTIONS = (
+    "screw", "balls", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating",
+    "mesh", "thermal", "operation", "materials", "contact", "preload",
+)
+
+
+def default_cache_dir() -> Path:
+    env = os.environ.get("BALLSCREW_CACHE")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "ballscrew"
+
+
+def stage_key(spec, stage: str, sections: tuple[str, ...]) -> str:
+    data = to_dict(spec)
+    if stage == "mesh":
+        # the mesh depends on where faces split (stroke) and which pairs are bonded, not on rpm etc.
+        op = data.get("operation", {})
+        data["operation"] = {"stroke_mm": op.get("stroke_mm")}
+        th = data.get("thermal", {})
+        data["thermal"] = {k: v for k, v in th.items() if k.endswith("_conductance_W_per_m2K") and k != "nut_screw_conductance_W_per_m2K"}
+    payload = {"stage": stage, "version": STAGE_VERSIONS[stage], "spec": {k: data.get(k) for k in sections}}
+    text = json.dumps(payload, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+class StageCache:
+    """Folder-per-entry cache: ``root/<stage>/<key>/``."""
+
+    def __init__(self, root: str | Path | None):
+        self.root = Path(root) if root is not None else None
+
+    def lookup(self, stage: str, key: str) -> Path | None:
+        if self.root is None:
+            return None
+        p = self.root / stage / key
+        return p if (p / "COMPLETE").exists() else None
+
+    def store(self, stage: str, key: str, write) -> Path | None:
+        """Call ``write(folder)`` into a temporary folder and publish it as the entry."""
+        if self.root is None:
+            return None
+        final = self.root / stage / key
+        final.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
+        try:
+            write(tmp)
+            (tmp / "COMPLETE").write_text("ok\n")
+            if final.exists():
+                shutil.rmtree(final, ignore_errors=True)
+            os.replace(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return final

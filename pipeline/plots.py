@@ -1,0 +1,109 @@
+"""PNG plots of a run (matplotlib, Agg) and the off-screen 3D render (pyvista).
+
+Each function takes plain arrays, so it can be called from a notebook on any result.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+FIGSIZE = (8.0, 5.0)
+DPI = 100
+
+COLOURS = {"screw": "tab:blue", "nut1": "tab:red", "nut2": "tab:orange", "spacer": "tab:green",
+           "table": "tab:purple", "bearing_fixed": "tab:brown", "bearing_floating": "tab:gray"}
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+def plot_temperature_along_axis(path, profiles: dict, ambient_C: float | None = None, title: str = ""):
+    """Mean cross-section temperature along x per component (as the reference's Figure 36).
+
+    profiles : dict component -> (x_mm (n,), T_C (n,))
+    """
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    for name, (x_mm, T_C) in profiles.items():
+        ax.plot(x_mm, T_C, "o-", ms=2.5, lw=1.2, label=name, color=COLOURS.get(name))
+    if ambient_C is not None:
+        ax.axhline(ambient_C, color="k", lw=0.8, ls="--", label="ambient")
+    ax.set_xlabel("axial position x [mm]")
+    ax.set_ylabel("cross-section mean temperature [°C]")
+    ax.set_title(title or "Temperature along the axis per component")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    _save(fig, path)
+
+
+def plot_load_displacement(path, curves: dict, title: str = ""):
+    """Load-displacement curves, one per case (as the reference's Figure 38).
+
+    curves : dict case -> (force_N (n,), displacement_um (n,))
+    """
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    style = {"isothermal": ("o-", "tab:blue"), "thermal": ("s--", "tab:red")}
+    for case, (F, d) in curves.items():
+        marker, colour = style.get(case, ("^-", None))
+        ax.plot(np.asarray(F) * 1e-3, d, marker, label=case, color=colour)
+    ax.set_xlabel("external axial force on nut 1 [kN]")
+    ax.set_ylabel("displacement nut 1 to screw [µm]")
+    ax.set_title(title or "Load-displacement curve with and without the thermal load")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    _save(fig, path)
+
+
+def plot_ball_loads(path, loads: dict, force_N: float, title: str = ""):
+    """Ball normal loads per nut along x (as the reference's Figures 39 and 41).
+
+    loads : dict case -> dict nut -> (x_mm (n,), normal_load_N (n,))
+    """
+    cases = list(loads)
+    fig, axes = plt.subplots(1, len(cases), figsize=(FIGSIZE[0] * max(1, len(cases)) / 1.4, FIGSIZE[1]), squeeze=False, sharey=True)
+    for ax, case in zip(axes[0], cases):
+        for nut, (x_mm, q) in loads[case].items():
+            ax.plot(x_mm, q, "o", ms=3, label=nut, color=COLOURS.get(nut))
+        ax.set_title(f"{case}, F = {force_N / 1e3:g} kN")
+        ax.set_xlabel("ball position x [mm]")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    axes[0][0].set_ylabel("ball normal load [N]")
+    if title:
+        fig.suptitle(title)
+    _save(fig, path)
+
+
+def render_temperature(path, vtu_path, clip_normal: str | None = "y", clim=None, window_size=(1200, 700)):
+    """Off-screen 3D view of ``temperature.vtu`` (point data ``T_C``), optionally clipped.
+
+    clip_normal : "x" | "y" | "z" | None — half-space removed through the axis to show the inside.
+    clim : (T_min_C, T_max_C) colour range, default the data range.
+    """
+    import pyvista as pv
+
+    grid = pv.read(str(vtu_path))
+    if "T_C" not in grid.point_data:
+        raise ValueError(f"{vtu_path}: point data 'T_C' missing; arrays: {list(grid.point_data)}")
+    if clip_normal is not None:
+        if clip_normal not in ("x", "y", "z"):
+            raise ValueError(f"clip plane normal {clip_normal!r} unknown; allowed: 'x', 'y', 'z' or none")
+        grid = grid.clip(normal=clip_normal, origin=grid.center, invert=False)
+    p = pv.Plotter(off_screen=True, window_size=list(window_size))
+    p.set_background("white")
+    p.add_mesh(grid, scalars="T_C", cmap="inferno", clim=clim, show_edges=False,
+               scalar_bar_args={"title": "T [°C]", "color": "black"})
+    p.add_text("temperature field", color="black", font_size=10)
+    p.view_isometric()
+    p.camera.zoom(1.4)
+    p.screenshot(str(path))
+    p.close()
+    return Path(path)
