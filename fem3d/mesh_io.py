@@ -1,0 +1,139 @@
+"""MSH 4.1 output of a :class:`~fem3d.tetmesh.TetMesh` with physical groups, and reading it back.
+
+Roles overlap (``screw_band`` shares facets with ``screw_air``), and gmsh physical groups are sets
+of entities, so the facets are split into one discrete surface per distinct set of roles and each
+role becomes a physical group of those surfaces.  Volumes: one discrete volume and one physical
+group per part.  MSH 2.2 is not used: it keeps one physical tag per element and so loses
+overlapping groups.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from .tetmesh import TetMesh
+
+log = logging.getLogger(__name__)
+
+
+def _role_atoms(mesh: TetMesh):
+    """Facets grouped by the set of roles they carry: list of (roles tuple, facets (K, 3))."""
+    keys, owners = [], []
+    for k, (role, f) in enumerate(mesh.facets.items()):
+        keys.append(np.sort(f, axis=1))
+        owners.append(np.full(len(f), k))
+    if not keys:
+        return []
+    allf = np.concatenate(keys)
+    own = np.concatenate(owners)
+    uniq, inv = np.unique(allf, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    names = list(mesh.facets)
+    member = np.zeros((len(uniq), len(names)), dtype=bool)
+    member[inv, own] = True
+    sig, sig_inv = np.unique(member, axis=0, return_inverse=True)
+    sig_inv = sig_inv.ravel()
+    # the facet orientation as stored in its first role
+    first = np.full(len(uniq), -1)
+    order = np.arange(len(allf))[::-1]
+    first[inv[order]] = order
+    oriented = np.concatenate(list(mesh.facets.values()))[first]
+    return [(tuple(n for n, m in zip(names, sig[k]) if m), oriented[sig_inv == k]) for k in range(len(sig))]
+
+
+def write_msh(path, mesh) -> Path:
+    """Write ``mesh`` as MSH 4.1 with a physical volume per part and a physical surface per role.
+
+    Coordinates are written in metres (the TetMesh unit).
+
+    Parameters
+    ----------
+    path : str or Path
+        output file (``.msh``).
+    mesh : TetMesh, or the ``gmsh`` module
+        a TetMesh, or ``gmsh`` itself to write the current gmsh model as it is.
+
+    Returns
+    -------
+    Path
+    """
+    import gmsh
+
+    from .mesh_gmsh import gmsh_session
+
+    path = Path(path)
+    if mesh is gmsh:
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        gmsh.write(str(path))
+        return path
+    if not isinstance(mesh, TetMesh):
+        raise TypeError(f"mesh must be a TetMesh or the gmsh module; got {type(mesh).__name__}")
+    with gmsh_session():
+        model = gmsh.model
+        node_tags = np.arange(1, mesh.n_nodes + 1)
+        next_elem = 1
+        first = True
+        for k, part in enumerate(mesh.part_names):
+            vt = model.addDiscreteEntity(3)
+            if first:
+                model.mesh.addNodes(3, vt, node_tags, mesh.points_m.ravel())
+                first = False
+            t = mesh.tets[mesh.tet_part == k] + 1
+            model.mesh.addElementsByType(vt, 4, np.arange(next_elem, next_elem + len(t)), t.ravel())
+            next_elem += len(t)
+            model.setPhysicalName(3, model.addPhysicalGroup(3, [vt]), part)
+        role_tags: dict[str, list[int]] = {r: [] for r in mesh.facets}
+        for roles, f in _role_atoms(mesh):
+            st = model.addDiscreteEntity(2)
+            model.mesh.addElementsByType(st, 2, np.arange(next_elem, next_elem + len(f)), (f + 1).ravel())
+            next_elem += len(f)
+            for r in roles:
+                role_tags[r].append(st)
+        for r, tags in role_tags.items():
+            model.setPhysicalName(2, model.addPhysicalGroup(2, tags), r)
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        gmsh.option.setNumber("Mesh.SaveAll", 0)
+        gmsh.write(str(path))
+    log.info("wrote %s (%d nodes, %d tets, %d roles)", path, mesh.n_nodes, mesh.n_tets, len(mesh.facets))
+    return path
+
+
+def read_msh(path) -> TetMesh:
+    """Read an MSH 4.1 file written by :func:`write_msh` back into a TetMesh (without interfaces).
+
+    Parts come from the physical volumes, roles from the physical surfaces, read with gmsh so that
+    overlapping groups survive.
+    """
+    import gmsh
+
+    from .mesh_gmsh import gmsh_session
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"mesh file not found: {path}")
+    with gmsh_session():
+        gmsh.merge(str(path))
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        tags = np.asarray(tags, dtype=np.int64)
+        lookup = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
+        lookup[tags] = np.arange(tags.size)
+        pts = np.asarray(coords).reshape(-1, 3)
+        parts, tets, tet_part, facets = [], [], [], {}
+        for dim, ptag in gmsh.model.getPhysicalGroups():
+            name = gmsh.model.getPhysicalName(dim, ptag)
+            blocks = []
+            for ent in gmsh.model.getEntitiesForPhysicalGroup(dim, ptag):
+                types, _, nodes = gmsh.model.mesh.getElements(dim, ent)
+                want = 4 if dim == 3 else 2
+                blocks += [np.asarray(n, dtype=np.int64).reshape(-1, 3 if dim == 2 else 4) for t, n in zip(types, nodes) if t == want]
+            arr = lookup[np.concatenate(blocks)] if blocks else np.empty((0, 4 if dim == 3 else 3), dtype=np.int64)
+            if dim == 3:
+                tet_part.append(np.full(len(arr), len(parts)))
+                parts.append(name)
+                tets.append(arr)
+            elif dim == 2:
+                facets[name] = arr
+    return TetMesh(pts, np.concatenate(tets), np.concatenate(tet_part), tuple(parts), facets)
