@@ -12,15 +12,9 @@ import sys
 
 from spec import SpecError
 
+from .errors import StageError
+
 log = logging.getLogger("ballscrew")
-
-
-class StageError(RuntimeError):
-    """A pipeline stage failed; ``stage`` names it."""
-
-    def __init__(self, stage: str, message: str):
-        self.stage = stage
-        super().__init__(f"stage '{stage}' failed: {message}")
 
 
 def _cmd_cad(args) -> int:
@@ -70,20 +64,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _extra_commands():
-    """Subcommands contributed by later stages (imported lazily so that `cad` stays light)."""
-    out = []
-    try:
-        from . import run_cmd
+    """Subcommands of the later stages (imported here so that `cad` stays light)."""
+    from . import run_cmd
 
-        out.append(run_cmd.add_subcommands)
-    except ImportError as exc:  # the stage is not installed in this checkout
-        log.debug("run commands unavailable: %s", exc)
+    out = [run_cmd.add_subcommands]
     try:
         from gap import cli as gap_cli
-
-        out.append(gap_cli.add_subcommands)
-    except ImportError as exc:
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("gap.cli",):
+            raise
         log.debug("gap commands unavailable: %s", exc)
+    else:
+        out.append(gap_cli.add_subcommands)
     return out
 
 

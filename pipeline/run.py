@@ -1,0 +1,345 @@
+"""The pipeline: spec -> CAD -> mesh -> thermal -> reduce -> beam -> outputs (DESIGN 1 and 4).
+
+``run(spec)`` is the Python API (for notebooks); ``ballscrew run`` calls it with an output folder.
+Meshing and the thermal field are cached by content (:mod:`pipeline.cache`); the beam always runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+import spec as spec_mod
+
+from .errors import StageError
+from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key
+from .outdir import atomic_output_dir
+
+log = logging.getLogger(__name__)
+
+STAGES = ("cad", "mesh", "thermal", "reduce", "beam", "outputs")
+VERSIONED_PACKAGES = ("numpy", "scipy", "scikit-fem", "meshio", "gmsh", "cadquery", "pyvista", "pyamg", "matplotlib")
+NON_BEAM_NODE_SPACING_MM = 5.0  # reduction nodes on parts the beam does not model (table, bearings)
+
+
+@dataclass
+class RunResult:
+    """Everything a run computed, as arrays and tables (for notebooks)."""
+
+    spec: object
+    mesh: object
+    T_C: np.ndarray
+    heat_balance: dict
+    thermal_info: dict
+    reduced: object
+    beam: dict  # case -> BeamResult
+    summary: dict
+    timings_s: dict = field(default_factory=dict)
+    cache_hits: dict = field(default_factory=dict)
+    out: Path | None = None
+
+    def profile(self, component: str):
+        """(x_mm, T_mean_C) along ``component``."""
+        c = self.reduced.component(component)
+        return np.asarray(c.x_m) * 1e3, np.asarray(c.T_mean_C)
+
+
+def _versions() -> dict:
+    out = {}
+    for pkg in VERSIONED_PACKAGES:
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = None
+    try:
+        out["ballscrew"] = metadata.version("ballscrew")
+    except metadata.PackageNotFoundError:
+        out["ballscrew"] = None
+    return out
+
+
+class _Clock:
+    def __init__(self, progress):
+        self.timings = {}
+        self.progress = progress
+
+    def stage(self, name):
+        clock = self
+
+        class _Ctx:
+            def __enter__(self):
+                self.t0 = time.perf_counter()
+                if clock.progress:
+                    clock.progress(name, "start", 0.0)
+                return self
+
+            def __exit__(self, et, ev, tb):
+                dt = time.perf_counter() - self.t0
+                clock.timings[name] = clock.timings.get(name, 0.0) + dt
+                if clock.progress and et is None:
+                    clock.progress(name, "done", dt)
+                return False
+
+        return _Ctx()
+
+
+def _wrap(stage: str, fn, *args, **kwargs):
+    """Call ``fn``; anything but bad input or an interrupt becomes a :class:`StageError`."""
+    try:
+        return fn(*args, **kwargs)
+    except (StageError, spec_mod.SpecError, KeyboardInterrupt):
+        raise
+    except Exception as exc:  # an internal failure: name the stage
+        raise StageError(stage, f"{type(exc).__name__}: {exc}") from exc
+
+
+# --------------------------------------------------------------------------- stages
+def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict):
+    from fem3d.tetmesh import load_npz, save_npz
+
+    key = stage_key(s, "mesh", MESH_SECTIONS)
+    entry = None if force else cache.lookup("mesh", key)
+    if entry is not None:
+        hits["cad"] = hits["mesh"] = True
+        with clock.stage("mesh"):
+            mesh = load_npz(entry / "mesh.npz")
+        return mesh, entry / "assembly.step", entry / "mesh.msh"
+    hits["cad"] = hits["mesh"] = False
+
+    import cad
+    from fem3d import mesh as fmesh
+
+    with clock.stage("cad"):
+        assembly = _wrap("cad", cad.build_assembly, s)
+    with clock.stage("mesh"):
+        mesh = _wrap("mesh", fmesh.mesh_spec, s)
+
+    def write(folder: Path):
+        cad.export_step(assembly, folder / "assembly.step")
+        fmesh.write_msh(folder / "mesh.msh", mesh)
+        save_npz(mesh, folder / "mesh.npz")
+
+    stored = cache.store("mesh", key, write)
+    if stored is None:  # no cache: keep the files in a scratch folder for this run
+        import tempfile
+
+        scratch = Path(tempfile.mkdtemp(prefix="ballscrew-mesh-"))
+        write(scratch)
+        stored = scratch
+    return mesh, stored / "assembly.step", stored / "mesh.msh"
+
+
+def preload_normal_load_N(s, layout) -> float:
+    """Summed ball normal load of both nuts in the isothermal preload state (input of eq. 3.6).
+
+    Solved with the single load step 0 N so that it does not depend on the spec's load steps.
+    """
+    import beam
+
+    s0 = s.replace(loads=dataclasses.replace(s.loads, force_N=(0.0,)))
+    ref = beam.solve(s0, None, layout=layout)
+    if not ref.converged:
+        raise StageError("beam", f"preload state did not converge: {ref.message}")
+    return float(sum(np.sum(ref.ball_normal_load_N[nut][0]) for nut in ("nut1", "nut2")))
+
+
+def _stage_thermal(s, mesh, F_n_N: float, cache: StageCache, force: bool, clock: _Clock, hits: dict):
+    from fem3d import problem as fproblem
+    from fem3d import thermal as fthermal
+
+    key = stage_key(s, "thermal", THERMAL_SECTIONS) + f"-{F_n_N:.6e}"
+    entry = None if force else cache.lookup("thermal", key)
+    if entry is not None:
+        hits["thermal"] = True
+        with clock.stage("thermal"):
+            with np.load(entry / "field.npz") as z:
+                T = z["T_C"]
+            hb = json.loads((entry / "heat_balance.json").read_text())
+            info = json.loads((entry / "info.json").read_text())
+        return T, hb, info
+    hits["thermal"] = False
+    with clock.stage("thermal"):
+        prob = _wrap("thermal", fproblem.problem_from_spec, s, mesh, ball_normal_load_N=F_n_N)
+        res = _wrap("thermal", fthermal.solve, mesh, prob)
+        if not res.converged:
+            raise StageError("thermal", f"did not converge: {res.message}")
+    hb = fthermal.heat_balance_dict(res)
+    info = fthermal.result_info(res)
+
+    def write(folder: Path):
+        np.savez_compressed(folder / "field.npz", T_C=res.T_C)
+        (folder / "heat_balance.json").write_text(json.dumps(hb, indent=2))
+        (folder / "info.json").write_text(json.dumps(info, indent=2))
+
+    cache.store("thermal", key, write)
+    return np.asarray(res.T_C), hb, info
+
+
+def reduction_nodes_m(s, layout, part_names) -> dict:
+    """Beam nodes per beam component; evenly spaced nodes on the other parts (for plots, sensors)."""
+    nodes = {k: np.asarray(v) for k, v in layout.nodes_x_m.items() if k in part_names}
+    for part in part_names:
+        if part in nodes:
+            continue
+        a, b = s.part_range_mm(part)
+        n = max(2, int(np.ceil((b - a) / NON_BEAM_NODE_SPACING_MM)) + 1)
+        nodes[part] = np.linspace(a, b, n) * 1e-3
+    return nodes
+
+
+# --------------------------------------------------------------------------- summary
+def part_statistics(mesh, T) -> tuple[dict, dict]:
+    """Peak nodal and volume-weighted mean temperature per part."""
+    vol = mesh.tet_volumes_m3()
+    Tt = T[mesh.tets].mean(axis=1)  # exact mean of a P1 field over a tetrahedron
+    T_max, T_mean = {}, {}
+    for i, name in enumerate(mesh.part_names):
+        sel = mesh.tet_part == i
+        T_max[name] = float(T[np.unique(mesh.tets[sel])].max())
+        T_mean[name] = float(np.sum(Tt[sel] * vol[sel]) / np.sum(vol[sel]))
+    return T_max, T_mean
+
+
+def temperature_differences(s, reduced, T_mean) -> dict:
+    """Nut-to-nut and nut-to-screw differences [K] (means over each nut's axial range)."""
+    scr = reduced.component("screw")
+    out = {"nut1_minus_nut2_K": T_mean["nut1"] - T_mean["nut2"]}
+    for nut in ("nut1", "nut2"):
+        a, b = (v * 1e-3 for v in s.part_range_mm(nut))
+        sel = (np.asarray(scr.x_m) >= a - 1e-12) & (np.asarray(scr.x_m) <= b + 1e-12)
+        screw_T = float(np.mean(np.asarray(scr.T_mean_C)[sel]))
+        out[f"{nut}_minus_screw_K"] = T_mean[nut] - screw_T
+    return out
+
+
+def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict:
+    import beam
+
+    T_max, T_mean = part_statistics(mesh, T)
+    stiffness_rows = beam.stiffness_rows(results)
+    return {
+        "spec": s.name,
+        "heat_input_W": float(sum(hb["sources_W"].values())),
+        "heat_loss_W": float(sum(hb["losses_W"].values())),
+        "sources_W": hb["sources_W"],
+        "losses_W": hb["losses_W"],
+        "relative_mismatch": hb["relative_mismatch"],
+        "ambient_C": s.operation.ambient_C,
+        "T_max_C": T_max,
+        "T_mean_C": T_mean,
+        "temperature_differences_K": temperature_differences(s, reduced, T_mean),
+        "preload_N": {
+            nut: {"isothermal": float(results["isothermal"].preload_N[nut]["after"]),
+                  "thermal": float(results["thermal"].preload_N[nut]["after"])}
+            for nut in ("nut1", "nut2") if "thermal" in results
+        },
+        "stiffness": stiffness_rows,
+        "thermal_solver": info,
+        "mesh": {"nodes": mesh.n_nodes, "tetrahedra": mesh.n_tets},
+        "timings_s": {k: round(v, 4) for k, v in timings.items()},
+        "cache_hits": hits,
+        "versions": _versions(),
+    }
+
+
+# --------------------------------------------------------------------------- API
+def run(spec, out: str | Path | None = None, *, cache_dir="default", force: bool = False,
+        progress=None, render: bool = True) -> RunResult:
+    """Run every stage on ``spec`` (a :class:`spec.Spec` or a path) and, with ``out``, write every output.
+
+    Parameters
+    ----------
+    spec : Spec or path
+    out : folder for the outputs of DESIGN 4, replaced atomically (None: compute only)
+    cache_dir : stage cache folder; "default" = $BALLSCREW_CACHE or ~/.cache/ballscrew; None = off
+    force : recompute every stage, ignoring the cache
+    progress : callable(stage, status, seconds) or None
+    render : write the off-screen 3D view (pyvista)
+
+    Raises
+    ------
+    SpecError : bad spec (the field is named)
+    StageError : a stage failed or did not converge (the stage is named); nothing is written
+    """
+    import beam
+    from reduce import reduce_field
+
+    s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec
+    cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    clock = _Clock(progress)
+    hits: dict = {}
+
+    mesh, step_path, msh_path = _stage_mesh(s, cache, force, clock, hits)
+
+    with clock.stage("beam"):
+        layout = _wrap("beam", beam.layout, s)
+        iso = _wrap("beam", beam.solve, s, None, layout=layout)
+        if not iso.converged:
+            raise StageError("beam", f"isothermal solve did not converge: {iso.message}")
+        F_n_N = _wrap("beam", preload_normal_load_N, s, layout)
+    T, hb, info = _stage_thermal(s, mesh, F_n_N, cache, force, clock, hits)
+
+    with clock.stage("reduce"):
+        nodes = reduction_nodes_m(s, layout, mesh.part_names)
+        reduced = _wrap("reduce", reduce_field, mesh.points_m, mesh.tets, T, mesh.tet_part, mesh.part_names, nodes)
+
+    results = {"isothermal": iso}
+    if s.loads.thermal:
+        with clock.stage("beam"):
+            temps = {c: np.asarray(reduced.component(c).T_mean_C) for c in layout.nodes_x_m if c in mesh.part_names}
+            th = _wrap("beam", beam.solve, s, temps, layout=layout)
+            if not th.converged:
+                raise StageError("beam", f"thermal solve did not converge at step {th.failed_step}: {th.message}")
+        results["thermal"] = th
+
+    summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
+    result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits)
+    if out is not None:
+        with clock.stage("outputs"):
+            with atomic_output_dir(out) as tmp:
+                _wrap("outputs", write_outputs, result, tmp, step_path, msh_path, render)
+                summary["timings_s"] = {k: round(v, 4) for k, v in clock.timings.items()}
+                (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
+        result.out = Path(out)
+    return result
+
+
+def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Path, render: bool = True):
+    """Every file of DESIGN 4 (but summary.json, written last by :func:`run`) into ``folder``."""
+    import shutil
+
+    import beam
+    from fem3d import vtk as fvtk
+
+    from . import plots
+
+    s = result.spec
+    shutil.copyfile(step_path, folder / "assembly.step")
+    shutil.copyfile(msh_path, folder / "mesh.msh")
+    fvtk.write_temperature_vtu(folder / "temperature.vtu", result.mesh, result.T_C)
+    (folder / "heat_balance.json").write_text(json.dumps(result.heat_balance, indent=2))
+    result.reduced.to_csv(folder / "reduced_temperatures.csv")
+    result.reduced.write_vtu(folder / "beam.vtu")
+    beam.write_load_displacement_csv(folder / "load_displacement.csv", result.beam)
+    beam.write_stiffness_csv(folder / "stiffness.csv", result.beam)
+    beam.write_ball_loads_csv(folder / "ball_loads.csv", result.beam)
+
+    profiles = {c: result.profile(c) for c in result.mesh.part_names}
+    plots.plot_temperature_along_axis(folder / "temperature_along_axis.png", profiles, s.operation.ambient_C,
+                                      title=f"{s.name}: temperature along the axis ({s.operation.rpm:g} rpm)")
+    curves = {case: (np.asarray(r.force_N), np.asarray(r.displacement_um)) for case, r in result.beam.items()}
+    plots.plot_load_displacement(folder / "load_displacement.png", curves, title=f"{s.name}: load-displacement")
+    F = np.asarray(result.beam["isothermal"].force_N)
+    i = int(np.argmax(np.abs(F)))
+    loads = {case: {nut: (np.asarray(r.ball_x_m[nut]) * 1e3, np.asarray(r.ball_normal_load_N[nut][i]))
+                    for nut in ("nut1", "nut2")} for case, r in result.beam.items()}
+    plots.plot_ball_loads(folder / "ball_loads.png", loads, float(F[i]), title=f"{s.name}: ball normal loads")
+    if render:
+        plots.render_temperature(folder / "temperature_3d.png", folder / "temperature.vtu")
