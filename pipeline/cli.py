@@ -7,6 +7,7 @@ stderr naming the field), 1 an internal failure (the stage is named).
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import sys
 
@@ -69,7 +70,7 @@ def _extra_commands():
 
     out = [run_cmd.add_subcommands]
     try:
-        from gap import cli as gap_cli
+        gap_cli = importlib.import_module("gap.cli")
     except ModuleNotFoundError as exc:
         if exc.name not in ("gap.cli",):
             raise
