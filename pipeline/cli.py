@@ -20,19 +20,20 @@ log = logging.getLogger("ballscrew")
 
 def _cmd_cad(args) -> int:
     import spec as spec_mod
-    from cad import build_assembly, export_step, part_volumes_mm3
 
     from .outdir import atomic_output_dir
 
-    s = spec_mod.load(args.spec)
+    s = spec_mod.load(args.spec)  # bad input fails here, before any output exists
+    from cad import build_assembly, export_step, part_volumes_mm3
+
     try:
         assembly = build_assembly(s)
-    except SpecError:
+        with atomic_output_dir(args.out) as tmp:
+            export_step(assembly, tmp / "assembly.step")
+    except (SpecError, KeyboardInterrupt):
         raise
     except Exception as exc:
-        raise StageError("cad", str(exc)) from exc
-    with atomic_output_dir(args.out) as tmp:
-        export_step(assembly, tmp / "assembly.step")
+        raise StageError("cad", f"{type(exc).__name__}: {exc}") from exc
     volumes = part_volumes_mm3(assembly)
     print(f"wrote {args.out}/assembly.step")
     print(f"{'part':<18}{'volume_mm3':>16}")

@@ -268,10 +268,11 @@ def run(spec, out: str | Path | None = None, *, cache_dir="default", force: bool
     SpecError : bad spec (the field is named)
     StageError : a stage failed or did not converge (the stage is named); nothing is written
     """
+    s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec  # bad input fails first
+
     import beam
     from reduce import reduce_field
 
-    s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec
     cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
     clock = _Clock(progress)
     hits: dict = {}

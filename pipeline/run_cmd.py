@@ -59,7 +59,7 @@ def add_subcommands(sub) -> None:
     r.add_argument("spec", help="spec file (TOML; lengths in mm, forces in N, temperatures in C)")
     r.add_argument("--out", required=True, help="output folder; replaced atomically at the end")
     r.add_argument("--force", action="store_true", help="recompute every stage, ignore the cache")
-    r.add_argument("--cache", default=None, help="stage cache folder (default: $BALLSCREW_CACHE or ~/.cache/ballscrew)")
+    r.add_argument("--cache", default=None, help="stage cache folder (none: $BALLSCREW_CACHE or ~/.cache/ballscrew)")
     r.add_argument("--no-cache", action="store_true", help="neither read nor write the stage cache")
     r.add_argument("--no-render", action="store_true", help="skip the off-screen 3D view (temperature_3d.png)")
     r.set_defaults(func=_cmd_run)
@@ -68,7 +68,7 @@ def add_subcommands(sub) -> None:
     v.add_argument("dir", help="output folder of `ballscrew run` (reads temperature.vtu)")
     v.add_argument("--clip", choices=("x", "y", "z", "none"), default="y", help="normal of the clip plane through the centre")
     v.add_argument("--clim", nargs=2, type=float, metavar=("T_MIN_C", "T_MAX_C"), default=None,
-                   help="colour range in C (default: data range)")
+                   help="colour range in C (none: the data range)")
     v.add_argument("--size", nargs=2, type=int, metavar=("WIDTH_PX", "HEIGHT_PX"), default=(1200, 700), help="image size in pixels")
-    v.add_argument("--output", default=None, help="PNG path (default: DIR/temperature_3d.png)")
+    v.add_argument("--output", default=None, help="PNG path (none: DIR/temperature_3d.png)")
     v.set_defaults(func=_cmd_render)

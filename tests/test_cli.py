@@ -1,0 +1,79 @@
+"""CLI: bad input exits 2 with one line naming the field and leaves no output folder."""
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from pipeline.cli import build_parser, main
+
+ROOT = Path(__file__).resolve().parents[1]
+REF = ROOT / "examples" / "reference_bench.toml"
+
+
+def write_spec(tmp_path, edit):
+    text = REF.read_text()
+    text = edit(text)
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    tomllib.loads(text)  # still valid TOML: the error must come from validation
+    return p
+
+
+def nut_beyond_screw_end(text):
+    return text.replace("x_start_mm = 516.0", "x_start_mm = 990.0")
+
+
+@pytest.mark.parametrize("command", ["cad", "run"])
+def test_bad_spec_exits_2_with_one_line_and_no_output(tmp_path, capsys, command):
+    bad = write_spec(tmp_path, nut_beyond_screw_end)
+    out = tmp_path / "x"
+    code = main([command, str(bad), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and "nut2.x_start_mm" in err[0]
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_bad_spec_keeps_existing_output(tmp_path, capsys):
+    bad = write_spec(tmp_path, nut_beyond_screw_end)
+    out = tmp_path / "x"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    assert main(["run", str(bad), "--out", str(out)]) == 2
+    assert (out / "summary.json").read_text() == "{}"
+
+
+def test_missing_spec_file_exits_2(tmp_path, capsys):
+    assert main(["cad", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "x")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_console_script_exit_code(tmp_path):
+    bad = write_spec(tmp_path, nut_beyond_screw_end)
+    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "cad", str(bad), "--out", str(tmp_path / "x")],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "nut2.x_start_mm" in proc.stderr
+
+
+def _subparsers(parser):
+    for action in parser._actions:
+        if action.__class__.__name__ == "_SubParsersAction":
+            return action.choices
+    return {}
+
+
+def test_help_lists_every_option_with_default():
+    parser = build_parser()
+    subs = _subparsers(parser)
+    assert {"cad", "run", "render"} <= set(subs)
+    for name, sp in subs.items():
+        text = sp.format_help()
+        for action in sp._actions:
+            if action.option_strings and action.dest != "help":
+                assert action.option_strings[-1] in text, (name, action.dest)
+                assert "default" in (action.help or "") or "(default:" in text, (name, action.dest)
