@@ -8,8 +8,9 @@ import sys
 from pathlib import Path
 
 
-def _progress_printer(stream=sys.stderr):
+def _progress_printer(stream=None):
     """Stage lines on a terminal; silent in CI and when stderr is not a terminal."""
+    stream = sys.stderr if stream is None else stream
     if os.environ.get("CI") or not stream.isatty():
         return None
 
