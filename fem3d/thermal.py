@@ -1,0 +1,356 @@
+"""Steady 3D heat conduction on the P1 tetra mesh: solve, heat balance, unit responses.
+
+The unknown is the rise theta = T - T_air.  For film coefficients h (convection plus linearised
+radiation, DESIGN 3.3) the discrete system is (reference eq. 4.10 with C dT/dt = 0)
+
+    (K + C + H(h)) theta = sum_s P_s f_s
+
+with K conduction, C the contact conductances, H the Robin matrices and f_s the load of source s
+per watt; the constant field is in the null space of K and C, so the ambient enters only through
+T = T_air + theta.  For h that depend on the surface temperature (free convection, radiation) the
+solver iterates h(T) to a fixed point.  With h frozen the field is linear in the source powers and
+the ambient: :func:`unit_responses` solves once per source and superposes.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import convection as conv
+from . import forms
+from .contact import contact_heat_W, contact_matrix
+from .linsolve import AMGCG, LinearSolveStats
+from .problem import Face, ThermalProblem, ThermalProblemError
+from .tetmesh import TetMesh
+
+log = logging.getLogger(__name__)
+
+__all__ = ["ThermalProblem", "ThermalResult", "UnitResponses", "solve", "unit_responses", "write_heat_balance_json"]
+
+
+class ThermalSolveError(RuntimeError):
+    """A field was asked of a solve that did not converge."""
+
+
+@dataclass(frozen=True)
+class ThermalResult:
+    """Outcome of a steady solve.
+
+    Attributes
+    ----------
+    T_C : ndarray, shape (N,)
+        nodal temperature [C].
+    converged : bool
+        the fixed point of h(T) and every linear solve converged.
+    iterations : int
+        fixed-point iterations (1 for fixed h).
+    residual : float
+        relative residual ||b - A theta|| / ||b|| of the last linear solve.
+    change_K : float
+        largest nodal change of the last fixed-point iteration [K] (0 for fixed h).
+    heat_balance : dict
+        ``sources_W`` {name: W}, ``losses_W`` {face role: W} (convection + radiation),
+        ``convection_W``, ``radiation_W`` {role: W}, ``contacts_W`` {"outer->inner": W},
+        ``relative_mismatch`` (sources - losses) / sources.
+    h_W_per_m2K : dict role -> area-mean film coefficient of the last solve (convection + radiation).
+    timings_s : dict ``assembly``, ``solve`` [s].
+    stats : dict ``n_nodes``, ``n_tets``, ``cg_iterations`` (list per fixed-point iteration), ``amg_levels``.
+    """
+
+    T_C: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    change_K: float
+    heat_balance: dict
+    h_W_per_m2K: dict
+    timings_s: dict
+    stats: dict
+    facet_h: dict = field(default_factory=dict, repr=False)
+
+
+# ------------------------------------------------------------------------------ the operator
+class _Operator:
+    """The parts of the system that do not depend on h, built once per mesh and problem."""
+
+    def __init__(self, mesh: TetMesh, prob: ThermalProblem):
+        missing = [p for p in mesh.part_names if p not in prob.conductivity_W_per_mK]
+        if missing:
+            raise ThermalProblemError(f"conductivity_W_per_mK: no value for parts {missing}; allowed: every mesh part")
+        for f in prob.faces:
+            if f.role not in mesh.facets:
+                raise ThermalProblemError(f"face role {f.role!r} not in mesh; roles: {sorted(mesh.facets)}")
+        self.mesh = mesh
+        self.prob = prob
+        pts = mesh.points_m
+        k_part = np.array([prob.conductivity_W_per_mK[p] for p in mesh.part_names])
+        A = forms.conduction_matrix(pts, mesh.tets, k_part[mesh.tet_part])
+        self.contacts = []
+        by_roles = {(i.outer_role, i.inner_role): i for i in mesh.interfaces}
+        for c in prob.contacts:
+            iface = by_roles.get((c.outer_role, c.inner_role))
+            if iface is None:
+                raise ThermalProblemError(
+                    f"contact {c.outer_role!r}/{c.inner_role!r}: no such mesh interface; interfaces: {list(by_roles)}"
+                )
+            h_c = c.conductance_W_per_m2K * (prob.nut_screw_conductance_factor if c.kind == "nut_screw" else 1.0)
+            A = A + contact_matrix(mesh, iface, h_c)
+            self.contacts.append((iface, h_c))
+        self.K = A.tocsr()
+        self.face_tris = [mesh.facets[f.role] for f in prob.faces]
+        self.face_areas = [forms.triangle_areas(pts, t) for t in self.face_tris]
+        self.sources = prob.named_sources()
+        self.unit_loads = {s.name: self._unit_load(s) for s in self.sources}
+
+    def _unit_load(self, s) -> np.ndarray | None:
+        """Load vector of 1 W of source ``s``, or None when its role or part is absent."""
+        pts = self.mesh.points_m
+        if s.role is not None:
+            if s.role not in self.mesh.facets:
+                if s.power_W > 0:
+                    raise ThermalProblemError(f"source {s.name!r}: role {s.role!r} not in mesh; roles: {sorted(self.mesh.facets)}")
+                return None
+            tris = self.mesh.facets[s.role]
+            return forms.surface_load(pts, tris, 1.0 / forms.triangle_areas(pts, tris).sum())
+        sel = self.mesh.tet_part == self.mesh.part_index(s.part)
+        q = np.zeros(self.mesh.n_tets)
+        q[sel] = 1.0 / self.mesh.tet_volumes_m3()[sel].sum()
+        return forms.volume_load(pts, self.mesh.tets, q)
+
+    def load(self, powers_W: Mapping[str, float]) -> np.ndarray:
+        b = np.zeros(self.mesh.n_nodes)
+        for name, P in powers_W.items():
+            f = self.unit_loads.get(name)
+            if f is None:
+                if P != 0:
+                    raise ThermalProblemError(f"sources_W: {name!r} unknown; allowed: {self.source_names}")
+                continue
+            b += P * f
+        return b
+
+    @property
+    def source_names(self) -> list[str]:
+        return [n for n, f in self.unit_loads.items() if f is not None]
+
+    # ---------------------------------------------------------------- film coefficients
+    def film_coefficients(self, T_C: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Convection and radiation h per triangle of each face at the field ``T_C`` [W/(m2 K)]."""
+        prob = self.prob
+        h_conv, h_rad = [], []
+        for face, tris, area in zip(prob.faces, self.face_tris, self.face_areas):
+            T_tri = T_C[tris].mean(axis=1)
+            if face.h_W_per_m2K is not None:
+                h = face.h_W_per_m2K
+            else:
+                T_mean = float(np.sum(area * T_tri) / area.sum())
+                # the correlations take the spec's ambient; shift T_s so that T_s - T_air is kept
+                h = float(conv.h_for_role(prob.spec, face.group, face.diameter_m, T_mean - prob.ambient_offset_K))
+            h_conv.append(np.full(tris.shape[0], prob.convection_factor * h))
+            h_rad.append(
+                conv.h_radiation_W_per_m2K(face.emissivity, T_tri, prob.air_C) if face.emissivity > 0 else np.zeros(tris.shape[0])
+            )
+        return h_conv, h_rad
+
+    def robin(self, h_tot: list[np.ndarray]) -> sp.csr_matrix:
+        H = sp.csr_matrix(self.K.shape)
+        for tris, h in zip(self.face_tris, h_tot):
+            H = H + forms.surface_mass_matrix(self.mesh.points_m, tris, h)
+        return H
+
+
+def _heat_balance(op: _Operator, powers: Mapping[str, float], theta: np.ndarray, h_conv, h_rad) -> dict:
+    pts = op.mesh.points_m
+    conv_W, rad_W = {}, {}
+    for face, tris, hc, hr in zip(op.prob.faces, op.face_tris, h_conv, h_rad):
+        conv_W[face.role] = conv_W.get(face.role, 0.0) + forms.surface_integral(pts, tris, theta, hc)
+        rad_W[face.role] = rad_W.get(face.role, 0.0) + forms.surface_integral(pts, tris, theta, hr)
+    losses = {r: conv_W[r] + rad_W[r] for r in conv_W}
+    total_in = float(sum(powers.values()))
+    total_out = float(sum(losses.values()))
+    scale = max(abs(total_in), abs(total_out))
+    contacts = {
+        f"{iface.outer_role}->{iface.inner_role}": contact_heat_W(op.mesh, iface, h_c, theta) for iface, h_c in op.contacts
+    }
+    return {
+        "sources_W": {k: float(v) for k, v in powers.items()},
+        "losses_W": losses,
+        "convection_W": conv_W,
+        "radiation_W": rad_W,
+        "contacts_W": contacts,
+        "total_in_W": total_in,
+        "total_out_W": total_out,
+        "relative_mismatch": (total_in - total_out) / scale if scale > 0 else 0.0,
+    }
+
+
+def _mean_h(op: _Operator, h_tot) -> dict:
+    out = {}
+    for face, area, h in zip(op.prob.faces, op.face_areas, h_tot):
+        out[face.role] = float(np.sum(area * h) / area.sum())
+    return out
+
+
+def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
+    """Steady temperature field of ``prob`` on ``mesh``.
+
+    Film coefficients that depend on the surface temperature are iterated to a fixed point: each
+    iteration solves with h at the previous field, until the largest nodal change is below
+    ``prob.tolerance_K`` (or ``prob.max_iterations`` is reached; then ``converged`` is False).
+
+    Parameters
+    ----------
+    mesh : TetMesh
+    prob : ThermalProblem
+
+    Returns
+    -------
+    ThermalResult
+    """
+    t0 = time.perf_counter()
+    op = _Operator(mesh, prob)
+    powers = {s.name: s.power_W for s in op.sources if op.unit_loads[s.name] is not None}
+    b = op.load(powers)
+    t_assembly = time.perf_counter() - t0
+
+    air = prob.air_C
+    theta = np.zeros(mesh.n_nodes)
+    # first guess of the surface temperature: 1 K above the air, so free convection is not zero
+    h_conv, h_rad = op.film_coefficients(np.full(mesh.n_nodes, air + 1.0))
+    solver = None
+    cg_iterations, t_solve, t_robin = [], 0.0, 0.0
+    converged, change, stats = False, np.inf, LinearSolveStats(True, 0, 0.0)
+    n_iter = 0
+    for n_iter in range(1, prob.max_iterations + 1):
+        t1 = time.perf_counter()
+        h_tot = [c + r for c, r in zip(h_conv, h_rad)]
+        A = (op.K + op.robin(h_tot)).tocsr()
+        t2 = time.perf_counter()
+        t_robin += t2 - t1
+        if solver is None:
+            solver = AMGCG(A)
+        new, stats = solver.solve(A, b, x0=theta if n_iter > 1 else None, rtol=prob.linear_rtol)
+        t_solve += time.perf_counter() - t2
+        cg_iterations.append(stats.iterations)
+        change = float(np.max(np.abs(new - theta))) if n_iter > 1 else float(np.max(np.abs(new)))
+        theta = new
+        if not stats.converged:
+            break
+        if prob.h_fixed:
+            converged, change = True, 0.0
+            break
+        if n_iter > 1 and change < prob.tolerance_K:
+            converged = True
+            break
+        h_conv, h_rad = op.film_coefficients(air + theta)
+    h_tot = [c + r for c, r in zip(h_conv, h_rad)]
+    balance = _heat_balance(op, powers, theta, h_conv, h_rad)
+    if not converged:
+        log.warning("thermal fixed point not converged after %d iterations (change %.3e K)", n_iter, change)
+    log.info(
+        "thermal solve: %d iterations, CG %s, mismatch %.2e", n_iter, cg_iterations, balance["relative_mismatch"]
+    )
+    return ThermalResult(
+        T_C=air + theta,
+        converged=bool(converged and stats.converged),
+        iterations=n_iter,
+        residual=stats.residual,
+        change_K=change,
+        heat_balance=balance,
+        h_W_per_m2K=_mean_h(op, h_tot),
+        timings_s={"assembly": t_assembly + t_robin, "solve": t_solve},
+        stats={
+            "n_nodes": mesh.n_nodes,
+            "n_tets": mesh.n_tets,
+            "cg_iterations": cg_iterations,
+            "amg_levels": len(solver.hierarchy.levels) if solver is not None else 0,
+        },
+        facet_h={f.role: h for f, h in zip(prob.faces, h_tot)},
+    )
+
+
+# ------------------------------------------------------------------------------ superposition
+@dataclass(frozen=True)
+class UnitResponses:
+    """Rise per watt of each named source for a frozen operator: T = T_air + sum_s P_s u_s.
+
+    Attributes
+    ----------
+    responses_K_per_W : dict name -> ndarray, shape (N,)
+    powers_W : dict name -> W, the problem's own source powers
+    ambient_C : the problem's air temperature [C]
+    converged : every solve (and the fixed point that froze h) converged
+    stats : dict name -> LinearSolveStats
+    """
+
+    responses_K_per_W: dict
+    powers_W: dict
+    ambient_C: float
+    converged: bool
+    stats: dict
+
+    def field(self, sources_W: Mapping[str, float] | None = None, ambient_C: float | None = None) -> np.ndarray:
+        """Nodal temperature [C], shape (N,), of source powers ``sources_W`` (names absent: 0 W;
+        None: the problem's powers) at air temperature ``ambient_C`` (None: the problem's)."""
+        if not self.converged:
+            raise ThermalSolveError("unit responses come from a non-converged solve; no field")
+        powers = self.powers_W if sources_W is None else sources_W
+        unknown = [n for n in powers if n not in self.responses_K_per_W]
+        if unknown:
+            raise ValueError(f"sources_W: {unknown} unknown; allowed: {sorted(self.responses_K_per_W)}")
+        air = self.ambient_C if ambient_C is None else float(ambient_C)
+        T = np.full(next(iter(self.responses_K_per_W.values())).shape, air)
+        for name, P in powers.items():
+            T += float(P) * self.responses_K_per_W[name]
+        return T
+
+
+def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | None = None) -> UnitResponses:
+    """Unit responses of every named source, with h frozen.
+
+    For fixed h (``prob.h_fixed``) the operator is exact for any powers and ambient.  Otherwise h is
+    frozen at ``state`` (a converged :func:`solve` of ``prob``; solved here when None): the
+    superposition then is the linearisation about that operating point, exact at it.
+
+    Returns
+    -------
+    UnitResponses
+    """
+    op = _Operator(mesh, prob)
+    if prob.h_fixed:
+        h_conv, h_rad = op.film_coefficients(np.full(mesh.n_nodes, prob.air_C))
+        h_tot = [c + r for c, r in zip(h_conv, h_rad)]
+        ok = True
+    else:
+        if state is None:
+            state = solve(mesh, prob)
+        ok = state.converged
+        h_tot = [state.facet_h[f.role] for f in prob.faces]
+    A = (op.K + op.robin(h_tot)).tocsr()
+    solver = AMGCG(A)
+    responses, stats = {}, {}
+    for name in op.source_names:
+        responses[name], stats[name] = solver.solve(A, op.unit_loads[name], rtol=prob.linear_rtol)
+        ok = ok and stats[name].converged
+    powers = {s.name: s.power_W for s in op.sources if s.name in responses}
+    return UnitResponses(responses, powers, prob.air_C, bool(ok), stats)
+
+
+# ------------------------------------------------------------------------------ output
+def write_heat_balance_json(path, res: ThermalResult) -> None:
+    """Write ``heat_balance.json`` (DESIGN 4): sources_W, losses_W, relative_mismatch and the
+    solve's outcome (converged, iterations, residual)."""
+    data = dict(res.heat_balance)
+    data["converged"] = bool(res.converged)
+    data["iterations"] = int(res.iterations)
+    data["linear_residual"] = float(res.residual)
+    data["h_W_per_m2K"] = res.h_W_per_m2K
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=2, sort_keys=False)
+        fh.write("\n")
