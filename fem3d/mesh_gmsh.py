@@ -112,6 +112,8 @@ class SurfaceInfo:
     kind: str
     x_min: float
     x_max: float
+    z_min: float
+    z_max: float
     radius: float | None
     normal: tuple[float, float, float] | None
     center: tuple[float, float, float]
@@ -144,6 +146,8 @@ def describe_surfaces() -> list[SurfaceInfo]:
                 kind=kind,
                 x_min=float(x0),
                 x_max=float(x1),
+                z_min=float(z0),
+                z_max=float(z1),
                 radius=radius,
                 normal=normal,
                 center=(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)),

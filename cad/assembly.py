@@ -1,0 +1,88 @@
+"""The cadquery assembly of a spec: one named solid per part, STEP export, part volumes.
+
+Names survive STEP export because every part is its own object of a flat assembly (no nesting, no
+``mode="fused"``); gmsh reads them back as entity names ``Shapes/<assembly>/<part>/<part>``.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import cadquery as cq
+
+from . import geometry as geo
+
+log = logging.getLogger(__name__)
+
+_COLORS = {
+    "screw": (0.6, 0.6, 0.65),
+    "nut1": (0.8, 0.4, 0.2),
+    "nut2": (0.8, 0.6, 0.2),
+    "spacer": (0.5, 0.7, 0.3),
+    "table": (0.3, 0.4, 0.7),
+    "bearing_fixed": (0.4, 0.4, 0.4),
+    "bearing_floating": (0.4, 0.4, 0.4),
+}
+
+
+def _revolved(profile_xr_mm) -> cq.Solid:
+    """Revolve an (x, r) polygon a full turn about +x; ``clean=False`` keeps one face per edge."""
+    wp = cq.Workplane("XY").polyline([(float(x), float(r)) for x, r in profile_xr_mm]).close()
+    return wp.revolve(360.0, (0, 0, 0), (1, 0, 0), clean=False).val()
+
+
+def _table_solid(box: geo.Box) -> cq.Solid:
+    block = cq.Solid.makeBox(box.x1 - box.x0, box.y1 - box.y0, box.z1 - box.z0, cq.Vector(box.x0, box.y0, box.z0))
+    bore = cq.Solid.makeCylinder(box.bore_radius, box.x1 - box.x0, cq.Vector(box.x0, 0, 0), cq.Vector(1, 0, 0))
+    return block.cut(bore)
+
+
+def part_solids(spec) -> dict[str, cq.Solid]:
+    """One cadquery solid per part of ``spec``, in ``spec.parts`` order (mm)."""
+    solids = {}
+    for part in spec.parts:
+        if part == "screw":
+            solids[part] = _revolved(geo.screw_profile(spec))
+        elif part in ("nut1", "nut2"):
+            solids[part] = _revolved(geo.nut_profile(spec, part))
+        elif part == "spacer":
+            solids[part] = _revolved(geo.spacer_profile(spec))
+        elif part == "table":
+            solids[part] = _table_solid(geo.table_box(spec))
+        else:
+            solids[part] = _revolved(geo.bearing_profile(spec, part.removeprefix("bearing_")))
+    return solids
+
+
+def build_assembly(spec) -> cq.Assembly:
+    """A flat cadquery Assembly named after the spec, one child per part.
+
+    Children are named ``screw``, ``nut1``, ``nut2`` and, when present, ``spacer``, ``table``,
+    ``bearing_fixed``, ``bearing_floating``; lengths in mm, x along the screw axis.
+
+    Raises
+    ------
+    cad.geometry.GeometryError
+        if the parts do not fit together (nut bore inside the screw, table not around nut 1, ...).
+    """
+    assy = cq.Assembly(name=spec.name)
+    for name, solid in part_solids(spec).items():
+        assy.add(solid, name=name, color=cq.Color(*_COLORS[name]))
+    return assy
+
+
+def part_volumes_mm3(assembly: cq.Assembly) -> dict[str, float]:
+    """Volume of each part of ``assembly`` [mm^3], keyed by part name."""
+    return {child.name: float(child.obj.Volume()) for child in assembly.children}
+
+
+def export_step(assembly: cq.Assembly, path) -> Path:
+    """Write ``assembly`` as STEP (mm), keeping every part's name; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ok = assembly.export(str(path), exportType="STEP", mode="default")
+    if ok is False or not path.is_file():
+        raise OSError(f"STEP export to {path} failed")
+    log.info("wrote %s (%d parts)", path, len(assembly.children))
+    return path
