@@ -1,0 +1,330 @@
+"""Plane cuts of a tetrahedral mesh at the beam nodes of each component (DESIGN 3.4, reference
+section 4.4 / Figure 21).
+
+The geometry of the cuts does not depend on the field, so it is computed once
+(:func:`cut_planes` -> :class:`PlaneCuts`) and then applied to any number of nodal fields
+(:meth:`PlaneCuts.reduce`), e.g. the many thermal solves of a fit.
+
+What a section is
+-----------------
+The section of component ``c`` at ``x0`` is the set of points of the *closed* component (the union of
+its closed tetrahedra) with ``x = x0``, measured by its area.  Consequences:
+
+- a plane through the interior of tetrahedra gives their triangles and quadrilaterals;
+- a plane through mesh nodes or edges only adds cuts of zero area (ignored);
+- a plane along mesh faces takes those faces, each once, whether they lie inside the component
+  (shared by a tetrahedron on each side) or on its boundary;
+- at a component's end face the section is **the end face itself** (not a limit from inside; for
+  a P1 field the two agree where the cross-section is continuous);
+- at a step of the cross-section (a flange face) it is the larger of the two sides, because the
+  closed component's section there contains the step face.
+
+Node positions closer to a plane than ``snap_tol_m`` count as lying on it (default: 1e-9 of the
+mesh's extent along x), so that faces which CAD places exactly at x0 but the mesher writes with a
+rounding error of a few ulp are still taken whole.
+
+Cost
+----
+Each tetrahedron's x-extent ``[x_min, x_max]`` is located in the sorted node positions of its
+component by binary search; that gives the contiguous range of planes it meets, and only these
+(tetrahedron, plane) pairs are formed and cut.  The work is O(M log n) for the search plus O(number
+of cut tetrahedra), never O(planes x tetrahedra), and there is no Python loop over tetrahedra.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _validate as v
+from .cut_table import EDGES, FACE, KIND, NONE, PATTERN_WEIGHTS
+from .errors import ReductionError
+from .integrate import integral_linear, integral_square
+from .result import ReducedTemperatures
+
+log = logging.getLogger(__name__)
+
+#: default snapping distance, relative to the mesh's extent along x
+SNAP_REL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class PlaneCuts:
+    """The cut polygons of every (component, beam node), independent of the field.
+
+    Rows are the beam nodes of all components, component after component in the order of
+    ``components``; pairs are the (tetrahedron, plane) cuts, sorted by row.
+
+    Attributes
+    ----------
+    components : tuple of str
+        component names, in the order of the ``nodes_x_m`` mapping.
+    row_offsets : ndarray, shape (C + 1,)
+        rows of component ``k`` are ``row_offsets[k]:row_offsets[k + 1]``.
+    x_m : ndarray, shape (R,)
+        plane positions [m].
+    area_m2 : ndarray, shape (R,)
+        section areas [m^2], all > 0.
+    pair_row : ndarray, shape (P,)
+        row of each cut, non-decreasing.
+    node_a, node_b : ndarray, shape (P, 4)
+        mesh nodes whose edge carries each of the four polygon points.
+    t : ndarray, shape (P, 4)
+        position of the point on its edge, ``p = p_a + t (p_b - p_a)``, in [0, 1].
+    tri_area_m2 : ndarray, shape (P, 2)
+        areas of the triangles (p0, p1, p2) and (p0, p2, p3) of each polygon [m^2].
+    n_points : int
+        number of mesh nodes a field must have.
+    snap_tol_m : float
+        distance within which a node counts as lying on a plane [m].
+    """
+
+    components: tuple[str, ...]
+    row_offsets: np.ndarray
+    x_m: np.ndarray
+    area_m2: np.ndarray
+    pair_row: np.ndarray
+    node_a: np.ndarray
+    node_b: np.ndarray
+    t: np.ndarray
+    tri_area_m2: np.ndarray
+    n_points: int
+    snap_tol_m: float
+
+    @property
+    def n_cuts(self) -> int:
+        """Number of (tetrahedron, plane) cuts with area, shared faces counted once."""
+        return int(self.pair_row.size)
+
+    def reduce(self, T_C) -> ReducedTemperatures:
+        """Area-weighted mean, min, max and standard deviation of a P1 field on every section.
+
+        Parameters
+        ----------
+        T_C : array_like, shape (N,)
+            nodal temperatures [degC]; not modified.
+
+        Returns
+        -------
+        ReducedTemperatures
+            per component and node: x, mean, area, min, max and std.
+
+        Notes
+        -----
+        With ``S`` the section and ``A`` its area, ``T_mean = int_S T dA / A`` and
+        ``T_std = sqrt(int_S (T - T_mean)^2 dA / A)``, both integrated exactly for the piecewise
+        linear field (:mod:`reduce.integrate`).  ``T_min`` and ``T_max`` are the extremes over the
+        polygon vertices, which are the extremes on the section since T is linear on each polygon.
+        """
+        T = v.validate_field(T_C, self.n_points)
+        ta = T[self.node_a]
+        values = ta + self.t * (T[self.node_b] - ta)
+        n_rows = self.x_m.size
+        mean = np.bincount(self.pair_row, integral_linear(values, self.tri_area_m2), n_rows) / self.area_m2
+        centred = values - mean[self.pair_row, None]
+        var = np.bincount(self.pair_row, integral_square(centred, self.tri_area_m2), n_rows) / self.area_m2
+        starts = np.searchsorted(self.pair_row, np.arange(n_rows))
+        t_min = np.minimum.reduceat(values.min(axis=1), starts)
+        t_max = np.maximum.reduceat(values.max(axis=1), starts)
+        comp = np.repeat(np.arange(len(self.components)), np.diff(self.row_offsets))
+        return ReducedTemperatures(
+            components=self.components,
+            component_index=comp,
+            node=np.arange(n_rows) - self.row_offsets[comp],
+            x_m=self.x_m.copy(),
+            T_mean_C=mean,
+            area_m2=self.area_m2.copy(),
+            # the mean lies in [min, max] exactly; rounding may push it out by an ulp
+            T_min_C=np.minimum(t_min, mean),
+            T_max_C=np.maximum(t_max, mean),
+            T_std_K=np.sqrt(var),
+        )
+
+
+def _pairs(xmin, xmax, tet_part, part_idx, xs, tol):
+    """(tetrahedron, plane-within-component) pairs whose x-extents overlap, without a P x M test."""
+    sel = np.flatnonzero(tet_part == part_idx)
+    lo = np.searchsorted(xs, xmin[sel] - tol, side="left")
+    hi = np.searchsorted(xs, xmax[sel] + tol, side="right")
+    count = hi - lo
+    hit = count > 0
+    sel, lo, count = sel[hit], lo[hit], count[hit]
+    total = int(count.sum())
+    first = np.repeat(np.cumsum(count) - count, count)
+    plane = np.repeat(lo, count) + (np.arange(total) - first)
+    return np.repeat(sel, count), plane, sel.size
+
+
+def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: float | None = None) -> PlaneCuts:
+    """Cut each component's tetrahedra with the planes x = x_i of its beam nodes.
+
+    Parameters
+    ----------
+    points_m : array_like, shape (N, 3)
+        node coordinates [m], x along the screw axis.
+    tets : array_like of int, shape (M, 4)
+        node indices of each tetrahedron.
+    tet_part : array_like of int, shape (M,)
+        index into ``part_names`` of each tetrahedron.
+    part_names : sequence of str
+        component names.
+    nodes_x_m : mapping of str to array_like, shape (n_i,)
+        beam node positions [m] per component, strictly increasing.
+    snap_tol_m : float, optional
+        nodes within this distance of a plane count as on it [m]; default 1e-9 of the mesh's
+        x-extent.
+
+    Returns
+    -------
+    PlaneCuts
+        the cut polygons, ready to reduce any nodal field.
+
+    Raises
+    ------
+    ReductionError
+        bad input; a component of ``nodes_x_m`` missing from ``part_names`` or without
+        tetrahedra; a node whose plane cuts no tetrahedron of its component with positive area
+        (the error names the component and x).
+
+    Notes
+    -----
+    See the module docstring for what a section is at nodes, faces and end faces.  No input is
+    modified.
+    """
+    points = v.validate_points(points_m)
+    tet = v.validate_tets(tets, points.shape[0])
+    names = v.validate_part_names(part_names)
+    tpart = v.validate_tet_part(tet_part, tet.shape[0], len(names))
+    nodes = v.validate_nodes(nodes_x_m, names)
+    X = points[:, 0]
+    if snap_tol_m is None:
+        snap_tol_m = SNAP_REL * max(float(np.ptp(X)), float(np.abs(X).max()), np.finfo(float).tiny)
+    v.check_snap_tol(snap_tol_m)
+    tol = float(snap_tol_m)
+
+    tx = X[tet]
+    xmin, xmax = tx.min(axis=1), tx.max(axis=1)
+    components = tuple(nodes)
+    x_all = np.concatenate([nodes[c] for c in components])
+    row_offsets = np.concatenate([[0], np.cumsum([nodes[c].size for c in components])])
+
+    pair_tet, pair_row = [], []
+    for k, name in enumerate(components):
+        if not np.any(tpart == names.index(name)):
+            raise ReductionError(f"component {name!r} has no tetrahedra in the mesh (tet_part never equals its index)")
+        tets_k, plane_k, n_sel = _pairs(xmin, xmax, tpart, names.index(name), nodes[name], tol)
+        pair_tet.append(tets_k)
+        pair_row.append(plane_k + row_offsets[k])
+        log.debug("component %s: %d planes, %d candidate cuts over %d tetrahedra", name, nodes[name].size, tets_k.size, n_sel)
+    pair_tet = np.concatenate(pair_tet)
+    pair_row = np.concatenate(pair_row)
+
+    d = tx[pair_tet] - x_all[pair_row, None]
+    side = np.where(d < -tol, 0, np.where(d > tol, 2, 1))
+    code = side @ PATTERN_WEIGHTS
+    kind = KIND[code]
+    keep = kind != NONE
+    face = np.flatnonzero(kind == FACE)
+    if face.size:
+        # a face on the plane inside the component belongs to the tetrahedra on both sides: once
+        on_local = EDGES[code[face], :3, 0]
+        verts = np.sort(np.take_along_axis(tet[pair_tet[face]], on_local, axis=1), axis=1)
+        key = np.column_stack([pair_row[face], verts])
+        _, first = np.unique(key, axis=0, return_index=True)
+        keep[face] = False
+        keep[face[first]] = True
+    pair_tet, pair_row, d, code = pair_tet[keep], pair_row[keep], d[keep], code[keep]
+    order = np.argsort(pair_row, kind="stable")
+    pair_tet, pair_row, d, code = pair_tet[order], pair_row[order], d[order], code[order]
+
+    local = EDGES[code]
+    la, lb = local[..., 0], local[..., 1]
+    tv = tet[pair_tet]
+    node_a = np.take_along_axis(tv, la, axis=1)
+    node_b = np.take_along_axis(tv, lb, axis=1)
+    da = np.take_along_axis(d, la, axis=1)
+    db = np.take_along_axis(d, lb, axis=1)
+    edge = la != lb
+    # on an edge from below to above, x_a + t (x_b - x_a) = x0 for t = d_a / (d_a - d_b), in (0, 1)
+    t = np.divide(da, da - db, out=np.zeros_like(da), where=edge)
+    ya = points[node_a][..., 1:]
+    yz = ya + t[..., None] * (points[node_b][..., 1:] - ya)
+    tri_area = np.column_stack([_tri_area(yz[:, 0], yz[:, 1], yz[:, 2]), _tri_area(yz[:, 0], yz[:, 2], yz[:, 3])])
+
+    area = np.bincount(pair_row, tri_area.sum(axis=1), x_all.size)
+    empty = np.flatnonzero(~(area > 0))
+    if empty.size:
+        r = int(empty[0])
+        k = int(np.searchsorted(row_offsets, r, side="right") - 1)
+        name = components[k]
+        lo_x, hi_x = xmin[tpart == names.index(name)].min(), xmax[tpart == names.index(name)].max()
+        raise ReductionError(
+            f"beam node {r - row_offsets[k]} of component {name!r} at x = {x_all[r]!r} m cuts no tetrahedron of "
+            f"{name!r} with positive area (the component spans x = {lo_x!r} .. {hi_x!r} m)"
+        )
+    log.info("cut %d planes of %d components: %d polygons", x_all.size, len(components), pair_row.size)
+    return PlaneCuts(
+        components=components,
+        row_offsets=row_offsets,
+        x_m=x_all,
+        area_m2=area,
+        pair_row=pair_row,
+        node_a=node_a,
+        node_b=node_b,
+        t=t,
+        tri_area_m2=tri_area,
+        n_points=points.shape[0],
+        snap_tol_m=tol,
+    )
+
+
+def _tri_area(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+    """Areas of triangles given by (P, 2) in-plane (y, z) vertices [m^2]."""
+    e1, e2 = p1 - p0, p2 - p0
+    return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def reduce_field(points_m, tets, T_C, tet_part, part_names, nodes_x_m, snap_tol_m: float | None = None) -> ReducedTemperatures:
+    """Reduce a nodal temperature field onto the beam nodes of each component.
+
+    For every component and each of its nodes x_i, the component's tetrahedra are cut by the plane
+    x = x_i and the P1 field is integrated exactly over the cut (reference section 4.4).
+
+    Parameters
+    ----------
+    points_m : array_like, shape (N, 3)
+        node coordinates [m], x along the screw axis.
+    tets : array_like of int, shape (M, 4)
+        node indices of each tetrahedron.
+    T_C : array_like, shape (N,)
+        nodal temperatures [degC].
+    tet_part : array_like of int, shape (M,)
+        index into ``part_names`` of each tetrahedron.
+    part_names : sequence of str
+        component names.
+    nodes_x_m : mapping of str to array_like, shape (n_i,)
+        beam node positions [m] per component, strictly increasing.
+    snap_tol_m : float, optional
+        see :func:`cut_planes`.
+
+    Returns
+    -------
+    ReducedTemperatures
+        per component and node: x_m, T_mean_C, area_m2, T_min_C, T_max_C, T_std_K.
+
+    Raises
+    ------
+    ReductionError
+        see :func:`cut_planes`; also a field of the wrong shape or with non-finite values.
+
+    Notes
+    -----
+    The section at a node is that of the closed component (module docstring of
+    :mod:`reduce.planes`): at an end face it is the end face itself.  Inputs are not modified.
+    To reduce several fields on one mesh, call :func:`cut_planes` once and
+    :meth:`PlaneCuts.reduce` per field.
+    """
+    cuts = cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m)
+    return cuts.reduce(T_C)
