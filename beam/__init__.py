@@ -1,1 +1,14 @@
+"""Beam model of the preloaded double-nut ball screw (DESIGN 3.5).
 
+Bar elements for screw, nuts and spacer; every ball a Hertz spring between screw and nut; the
+preload found as the reference state with no load; thermal strains from the reduced temperatures;
+external load steps on nut 1.  Knows nothing of gmsh or cadquery: it takes the spec and arrays.
+"""
+
+from . import hertz
+from .errors import BeamInputError
+from .layout import BeamLayout, layout
+from .result import BeamResult
+from .solve import solve
+
+__all__ = ["hertz", "BeamInputError", "BeamLayout", "layout", "BeamResult", "solve"]

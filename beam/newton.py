@@ -1,0 +1,80 @@
+"""Newton-Raphson with a backtracking line search, returning its outcome as data."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class NewtonOutcome:
+    """Result of one Newton solve.
+
+    Attributes
+    ----------
+    x : ndarray, the last iterate (the solution only when ``converged``)
+    converged : bool
+    iterations : int, Newton steps taken
+    residual : float, max-norm of the residual at ``x`` (units of the equations, here N)
+    message : str
+    """
+
+    x: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    message: str
+
+
+def _solve(J, r):
+    if sp.issparse(J) and J.shape[0] < 64:
+        return np.linalg.solve(J.toarray(), r)
+    if sp.issparse(J):
+        with np.errstate(all="ignore"):
+            return spla.spsolve(J.tocsc(), r)
+    return np.linalg.solve(J, r)
+
+
+def newton(fun, x0: np.ndarray, tol: float, max_iterations: int, max_halvings: int = 30) -> NewtonOutcome:
+    """Solve fun(x)[0] = 0.
+
+    ``fun(x)`` returns (residual (n,), Jacobian (n, n) sparse or dense).  Each Newton step is
+    halved until the residual's 2-norm decreases (Armijo condition, c = 1e-4).  Converged when the
+    max-norm of the residual is below ``tol``.
+    """
+    x = np.array(x0, dtype=float)
+    r, J = fun(x)
+    res = float(np.max(np.abs(r))) if r.size else 0.0
+    for it in range(max_iterations + 1):
+        if res <= tol:
+            return NewtonOutcome(x, True, it, res, "converged")
+        if it == max_iterations:
+            break
+        try:
+            dx = _solve(J, -r)
+        except (np.linalg.LinAlgError, RuntimeError) as exc:
+            return NewtonOutcome(x, False, it, res, f"singular tangent: {exc}")
+        if not np.all(np.isfinite(dx)):
+            return NewtonOutcome(x, False, it, res, "singular tangent (non-finite Newton step)")
+        norm0 = float(np.linalg.norm(r))
+        step = 1.0
+        for _ in range(max_halvings):
+            x_new = x + step * dx
+            r_new, J_new = fun(x_new)
+            if np.all(np.isfinite(r_new)) and np.linalg.norm(r_new) <= (1.0 - 1e-4 * step) * norm0:
+                break
+            step *= 0.5
+        else:
+            res_new = float(np.max(np.abs(r_new)))
+            if res_new > tol:
+                return NewtonOutcome(x, False, it + 1, res, "line search failed to reduce the residual")
+        x, r, J = x_new, r_new, J_new
+        res = float(np.max(np.abs(r)))
+        log.debug("newton it %d step %.3g residual %.3e", it + 1, step, res)
+    return NewtonOutcome(x, False, max_iterations, res, f"no convergence in {max_iterations} iterations")

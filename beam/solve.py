@@ -1,0 +1,237 @@
+"""Preload reference state, thermal continuation and external load steps (DESIGN 3.5).
+
+Sequence (reference section 3.4.1, Figure 14; section 4.5):
+
+1. Reference position with no load: solve the node displacements together with the preload
+   misfit lambda such that nut 2's balls carry the spec's axial preload (nut 1 then carries the
+   same, by the nut pair's equilibrium).
+2. Thermal load: the thermal strain alpha dT per element (equivalent to F = alpha A E dT,
+   eq. 4.18), applied in ``spec.beam.thermal_increments`` equal increments, each solved by
+   Newton; a failing increment is halved (up to ``MAX_HALVINGS`` times).
+3. External load steps on nut 1 (``spec.loads.force_N``), each from the previous state.
+
+A failed solve returns ``BeamResult(converged=False, ...)`` with the step and residual and no
+numbers.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import hertz
+from .errors import BeamInputError
+from .layout import NUTS, BeamLayout
+from .layout import layout as make_layout
+from .newton import _solve, newton
+from .result import BeamResult
+from .system import BeamSystem, build_system
+
+log = logging.getLogger(__name__)
+
+MAX_HALVINGS = 10
+
+
+def temperature_rise_K(spec, lay: BeamLayout, system: BeamSystem, temperatures) -> np.ndarray | None:
+    """Nodal dT = T - T_ref [K], shape (n_nodes,), or None for the isothermal case.
+
+    ``temperatures``: dict component -> array (n_i,) of T_C at ``lay.nodes_x_m[component]``.
+    Parts of the spec that the beam does not model (table, bearing housings) are ignored;
+    components missing from the dict stay at the reference temperature.
+    """
+    if temperatures is None:
+        return None
+    if not hasattr(temperatures, "items"):
+        raise BeamInputError(f"temperatures: got {type(temperatures).__name__}; allowed: dict component -> array of T_C")
+    T_ref = spec.operation.ref_temperature_C
+    dT = np.zeros(len(system.dof))
+    for comp, T in temperatures.items():
+        if comp not in lay.nodes_x_m:
+            if comp in spec.parts:
+                log.debug("temperatures[%r]: not a beam component, ignored", comp)
+                continue
+            raise BeamInputError(
+                f"temperatures: unknown component {comp!r}; allowed: {list(lay.nodes_x_m)} (or other spec parts, ignored)"
+            )
+        T = np.asarray(T, dtype=float)
+        n = len(lay.nodes_x_m[comp])
+        if T.shape != (n,):
+            raise BeamInputError(f"temperatures[{comp!r}]: shape {T.shape}; allowed: ({n},), one T_C per layout node")
+        if not np.all(np.isfinite(T)):
+            raise BeamInputError(f"temperatures[{comp!r}]: non-finite values; allowed: finite T_C")
+        o = system.offsets[comp]
+        dT[o : o + n] = T - T_ref
+    return dT
+
+
+def _reference_state(system: BeamSystem, spec, tol, maxit):
+    """Solve (q, lambda) with no external load and nut 2 carrying the axial preload."""
+    c = system.contact.axial_factor
+    K = system.contact.K_N_per_m15
+    Fp = spec.preload.force_N
+    on2 = system.ball_nut == "nut2"
+    n2 = int(on2.sum())
+    # rigid-body estimate: each ball at Q0 = Fp / (N c) (eq. 3.17), delta0 = (Q0/K)^(2/3)
+    delta0 = (Fp / (n2 * c * K)) ** (2.0 / 3.0)
+    x0 = np.zeros(system.n + 1)
+    x0[-1] = 2.0 * delta0 / c
+    P2 = system.P[on2]
+    zero = np.zeros(system.n)
+
+    def fun(x):
+        q, lam = x[:-1], x[-1]
+        r, Q, kQ = system.internal_force(q, lam, zero)
+        pre = c * Q[on2].sum() - Fp
+        Kt = system.tangent(kQ)
+        b = system.PT @ (0.5 * c * c * kQ)  # dR/dlambda
+        g = P2.T @ (c * c * kQ[on2])  # d pre / dq
+        h = 0.5 * c * c * kQ[on2].sum()
+        J = sp.bmat([[Kt, b[:, None]], [g[None, :], np.array([[h]])]], format="csc")
+        return np.append(r, pre), J
+
+    return newton(fun, x0, tol, maxit)
+
+
+def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit):
+    """Continuation from load vector f_from to f_to in n_increments, halving failed increments.
+
+    Returns (q, outcome of the last Newton solve, iterations per increment, failed_fraction).
+    """
+    def fun_at(f):
+        def fun(x):
+            r, Q, kQ = system.internal_force(x, lam, f)
+            return r, system.tangent(kQ)
+
+        return fun
+
+    iters = []
+    t, dt_nominal = 0.0, 1.0 / n_increments
+    dt = dt_nominal
+    halvings = 0
+    out = None
+    while t < 1.0 - 1e-12:
+        t_new = min(1.0, t + dt)
+        f = f_from + t_new * (f_to - f_from)
+        out = newton(fun_at(f), q, tol, maxit)
+        if out.converged:
+            q, t = out.x, t_new
+            iters.append(out.iterations)
+            dt = min(dt_nominal, 2.0 * dt) if halvings else dt
+        else:
+            halvings += 1
+            log.info("increment to t=%.4g failed (%s), halving", t_new, out.message)
+            if halvings > MAX_HALVINGS:
+                return q, out, iters, t_new
+            dt *= 0.5
+    return q, out, iters, None
+
+
+def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: hertz.BallContact | None = None) -> BeamResult:
+    """Preloaded double nut under an optional temperature field and the spec's load steps.
+
+    Parameters
+    ----------
+    spec : spec.Spec
+    temperatures : None or dict component -> ndarray (n_i,)
+        T_C at ``layout.nodes_x_m[component]``; reference temperature
+        ``spec.operation.ref_temperature_C``.  Ignored (no strain) when ``bodies = "rigid"``.
+    layout : BeamLayout, optional (default ``beam.layout(spec)``)
+    contact : hertz.BallContact, optional (default ``hertz.ball_contact(spec)``)
+
+    Returns
+    -------
+    BeamResult
+    """
+    lay = layout if layout is not None else make_layout(spec)
+    contact = contact if contact is not None else hertz.ball_contact(spec)
+    system = build_system(spec, lay, contact)
+    dT = temperature_rise_K(spec, lay, system, temperatures)
+    tol, maxit = spec.beam.tolerance_N, spec.beam.max_newton_iterations
+    bodies = spec.beam.bodies
+    base = dict(bodies=bodies, thermal=dT is not None, n_balls={n: len(lay.ball_x_m[n]) for n in NUTS})
+
+    ref = _reference_state(system, spec, tol, maxit)
+    if not ref.converged:
+        return BeamResult(False, f"reference state: {ref.message}", "reference state", ref.residual, reference_iterations=ref.iterations, **base)
+    q_ref, lam = ref.x[:-1], float(ref.x[-1])
+    Q_ref, _ = system.ball_state(q_ref, lam)
+    before = system.axial_preload_N(Q_ref)
+
+    zero = np.zeros(system.n)
+    f_th = system.thermal_load(dT) if dT is not None else zero
+    q = q_ref
+    thermal_iters: list[int] = []
+    if dT is not None:
+        q, out, thermal_iters, failed = _march(system, q, lam, zero, f_th, spec.beam.thermal_increments, tol, maxit)
+        if failed is not None:
+            return BeamResult(
+                False, f"thermal load: {out.message}", f"thermal load at {failed:.4g} of full", out.residual,
+                reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters), misfit_um=lam * 1e6, **base,
+            )
+    Q_th, _ = system.ball_state(q, lam)
+    after = system.axial_preload_N(Q_th)
+    preload = {n: {"before": before[n], "after": after[n]} for n in NUTS}
+
+    e_load = system.unit_load("nut1", lay.load_x_m)
+    u_ref = system.expand(q_ref)
+    x_n1 = lay.nodes_x_m["nut1"]
+    x_sc = lay.nodes_x_m["screw"]
+    o1, os_ = system.offsets["nut1"], system.offsets["screw"]
+
+    def sensor(u_nodes):
+        un = np.interp(lay.sensor_x_m, x_n1, u_nodes[o1 : o1 + len(x_n1)])
+        us = np.interp(lay.sensor_x_m, x_sc, u_nodes[os_ : os_ + len(x_sc)])
+        return un - us
+
+    d_ref = sensor(u_ref)
+    forces = np.asarray(spec.loads.force_N, dtype=float)
+    F_prev = 0.0
+    rec = {"iters": [], "disp": [], "tan": [], "Q": [], "u": [], "spacer": []}
+    sp_elems = system.elem_component == "spacer"
+    for k, F in enumerate(forces):
+        q, out, iters, failed = _march(system, q, lam, F_prev * e_load + f_th, F * e_load + f_th, 1, tol, maxit)
+        if failed is not None:
+            return BeamResult(
+                False, f"load step {k} ({F:g} N): {out.message}", f"load step {k} ({F:g} N)", out.residual,
+                reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters),
+                iterations=tuple(rec["iters"]), preload_N=preload, misfit_um=lam * 1e6, **base,
+            )
+        F_prev = F
+        Q, kQ = system.ball_state(q, lam)
+        u = system.expand(q)
+        v = system.expand(np.atleast_1d(_solve(system.tangent(kQ), e_load)))
+        rec["iters"].append(int(sum(iters)))
+        rec["disp"].append(sensor(u) - d_ref)
+        rec["tan"].append(1.0 / sensor(v))
+        rec["Q"].append(Q)
+        rec["u"].append(u - u_ref)
+        ef = system.element_force_N(u, dT)
+        rec["spacer"].append(float(-ef[sp_elems].mean()) if sp_elems.any() and not system.rigid else float("nan"))
+
+    disp = np.asarray(rec["disp"])
+    secant = np.full(len(forces), np.nan)
+    if len(forces) > 1:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            secant[1:] = (forces[1:] - forces[0]) / (disp[1:] - disp[0])
+    Qs = np.asarray(rec["Q"]).reshape(len(forces), system.n_balls)
+    U = np.asarray(rec["u"]).reshape(len(forces), len(system.dof))
+    comps = lay.components
+    res = BeamResult(
+        True, "converged", None, float(out.residual) if len(forces) else float(ref.residual),
+        iterations=tuple(rec["iters"]), reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters),
+        force_N=forces, displacement_um=disp * 1e6, secant_N_per_um=secant * 1e-6,
+        tangent_N_per_um=np.asarray(rec["tan"]) * 1e-6,
+        ball_x_mm={n: lay.ball_x_m[n] * 1e3 for n in NUTS},
+        ball_normal_load_N={n: Qs[:, system.ball_nut == n] for n in NUTS},
+        node_x_mm={c: lay.nodes_x_m[c] * 1e3 for c in comps},
+        node_displacement_um={c: U[:, system.offsets[c] : system.offsets[c] + len(lay.nodes_x_m[c])] * 1e6 for c in comps},
+        preload_N=preload, spacer_force_N=np.asarray(rec["spacer"]), misfit_um=lam * 1e6, **base,
+    )
+    log.info(
+        "beam solve: %d balls, %d Newton iterations, preload %s",
+        system.n_balls, res.total_iterations, {n: round(preload[n]["after"], 3) for n in NUTS},
+    )
+    return res

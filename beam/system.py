@@ -1,0 +1,208 @@
+"""The discrete structural system: bar elements, the fixed bearing and the ball springs.
+
+Degrees of freedom are axial node displacements.  Nodes of the components are numbered one after
+the other (screw, nut1, nut2, spacer); each node maps to an unknown through ``dof`` (merged where
+parts are bonded: nut 1's end to the spacer's start, the spacer's end to nut 2's start; -1 where
+the fixed bearing holds the screw rigidly).  In the verification mode ``bodies = "rigid"`` every
+node of the screw maps to one unknown and every node of the nut-spacer-nut body to another: the
+bars then carry no strain (their projected stiffness and thermal loads vanish identically).
+
+Bar element (two nodes, length L): k = E A / L [[1, -1], [-1, 1]]; thermal strain alpha dT gives
+the nodal forces E A alpha dT [-1, +1], the thermal equivalent force of reference eq. 4.18.
+
+Ball b between nut node n and screw node s, flank sign sigma (nut 1: -1, nut 2: +1; the nuts bear
+on opposite flanks), axial factor c = sin(alpha) cos(phi) (reference eq. 3.17):
+
+    delta_b = c (sigma (u_n - u_s) + lambda / 2),  Q_b = K max(delta_b, 0)^(3/2)
+
+lambda is the preload misfit (the spacer's oversize shared by the two nuts).  The ball pushes the
+nut with -sigma c Q_b and the screw with +sigma c Q_b.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import BeamInputError
+from .layout import NUTS, BeamLayout, element_midpoints_m, section_area_m2
+
+FLANK = {"nut1": -1.0, "nut2": 1.0}
+
+
+class BeamSystem:
+    """Assembled beam model of one spec and layout (immutable after construction).
+
+    Attributes
+    ----------
+    n : number of unknowns
+    offsets : dict component -> first global node index
+    dof : ndarray of int, shape (n_nodes,), unknown of each node (-1: held)
+    K_bar : scipy.sparse.csr_matrix, shape (n, n), bar + bearing stiffness [N/m]
+    ball_nut_dof, ball_screw_dof, ball_sign : ndarrays over all balls (nut 1 then nut 2)
+    ball_nut : ndarray of str labels per ball
+    """
+
+    def __init__(self, spec, lay: BeamLayout):
+        self.spec, self.layout = spec, lay
+        comps = lay.components
+        sizes = [len(lay.nodes_x_m[c]) for c in comps]
+        self.offsets = dict(zip(comps, np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)))
+        n_nodes = int(sum(sizes))
+        rigid = spec.beam.bodies == "rigid"
+        bearing_rigid = spec.beam.fixed_bearing_stiffness_N_per_um is None
+        s0 = self.offsets["screw"]
+        gap = spec.nut2.x_start_mm - spec.nut1.x_end_mm
+        if "spacer" not in comps and gap > 1e-9:
+            raise BeamInputError(
+                f"spacer: absent while the nuts are {gap:g} mm apart; allowed: a spacer between "
+                "the nuts, or nuts that abut (nut2.x_start_mm = nut1 end)"
+            )
+
+        # node -> unknown (union of bonded nodes)
+        owner = np.arange(n_nodes)
+        last = {c: self.offsets[c] + len(lay.nodes_x_m[c]) - 1 for c in comps}
+        if "spacer" in comps:
+            owner[self.offsets["spacer"]] = last["nut1"]
+            owner[last["spacer"]] = self.offsets["nut2"]
+        else:
+            owner[self.offsets["nut2"]] = last["nut1"]
+        if rigid:
+            for c in comps:
+                if c != "screw":
+                    owner[self.offsets[c] : last[c] + 1] = self.offsets["nut1"]
+            owner[s0 : last["screw"] + 1] = s0
+        held = np.zeros(n_nodes, dtype=bool)
+        if bearing_rigid:
+            held[owner == owner[s0]] = True
+        roots = np.unique(owner[~held])
+        dof = np.full(n_nodes, -1, dtype=int)
+        dof[~held] = np.searchsorted(roots, owner[~held])
+        self.dof, self.n = dof, len(roots)
+        if self.n == 0:
+            raise BeamInputError("beam: no free unknowns (rigid screw on a rigid bearing and no nut body)")
+
+        # bar elements of all components
+        ei, ej, EA_L, EA, alpha = [], [], [], [], []
+        for c in comps:
+            x = lay.nodes_x_m[c]
+            mat = spec.material_of(c)
+            A = section_area_m2(spec, c, element_midpoints_m(x))
+            E = mat.youngs_modulus_GPa * 1e9
+            o = self.offsets[c]
+            idx = o + np.arange(len(x) - 1)
+            ei.append(idx), ej.append(idx + 1)
+            EA_L.append(E * A / np.diff(x)), EA.append(E * A)
+            alpha.append(np.full(len(x) - 1, mat.thermal_expansion_per_K))
+        self.elem_i, self.elem_j = np.concatenate(ei), np.concatenate(ej)
+        self.elem_EA_L, self.elem_EA_N = np.concatenate(EA_L), np.concatenate(EA)
+        self.elem_alpha = np.concatenate(alpha)
+        self.elem_component = np.concatenate([[c] * (len(lay.nodes_x_m[c]) - 1) for c in comps])
+        self.rigid = rigid
+        k = np.zeros_like(self.elem_EA_L) if rigid else self.elem_EA_L  # rigid bodies: no bar strain
+        rows = np.concatenate([self.elem_i, self.elem_j, self.elem_i, self.elem_j])
+        cols = np.concatenate([self.elem_i, self.elem_j, self.elem_j, self.elem_i])
+        vals = np.concatenate([k, k, -k, -k])
+        if not bearing_rigid:
+            rows = np.append(rows, s0)
+            cols = np.append(cols, s0)
+            vals = np.append(vals, spec.beam.fixed_bearing_stiffness_N_per_um * 1e6)
+        self.K_bar = self._reduce_matrix(rows, cols, vals)
+
+        # balls
+        bn, bs, sg, lab = [], [], [], []
+        for nut in NUTS:
+            bn.append(self.offsets[nut] + lay.ball_node[nut])
+            bs.append(s0 + lay.ball_screw_node[nut])
+            sg.append(np.full(len(lay.ball_x_m[nut]), FLANK[nut]))
+            lab.append(np.full(len(lay.ball_x_m[nut]), nut))
+        self.ball_nut_dof = dof[np.concatenate(bn)]
+        self.ball_screw_dof = dof[np.concatenate(bs)]
+        self.ball_sign = np.concatenate(sg)
+        self.ball_nut = np.concatenate(lab)
+        self.n_balls = len(self.ball_sign)
+        # balls x unknowns incidence: d(delta)/du = c * P
+        r = np.concatenate([np.arange(self.n_balls)] * 2)
+        cidx = np.concatenate([self.ball_nut_dof, self.ball_screw_dof])
+        v = np.concatenate([self.ball_sign, -self.ball_sign])
+        keep = cidx >= 0
+        self.P = sp.csr_matrix((v[keep], (r[keep], cidx[keep])), shape=(self.n_balls, self.n))
+        self.PT = self.P.T.tocsr()
+
+    # ------------------------------------------------------------------ helpers
+    def _reduce_matrix(self, rows, cols, vals) -> sp.csr_matrix:
+        r, c = self.dof[rows], self.dof[cols]
+        keep = (r >= 0) & (c >= 0)
+        return sp.csr_matrix((vals[keep], (r[keep], c[keep])), shape=(self.n, self.n))
+
+    def reduce_vector(self, f_nodes: np.ndarray) -> np.ndarray:
+        """Sum nodal values (n_nodes,) onto the unknowns (n,)."""
+        keep = self.dof >= 0
+        return np.bincount(self.dof[keep], weights=f_nodes[keep], minlength=self.n)
+
+    def expand(self, q: np.ndarray) -> np.ndarray:
+        """Node displacements (n_nodes,) from the unknowns (n,); held nodes stay 0."""
+        return np.append(q, 0.0)[self.dof]
+
+    def node_index(self, component: str, x_m: float) -> int:
+        x = self.layout.nodes_x_m[component]
+        i = int(np.argmin(np.abs(x - x_m)))
+        return self.offsets[component] + i
+
+    # ------------------------------------------------------------------ loads
+    def thermal_load(self, dT_nodes_K: np.ndarray) -> np.ndarray:
+        """Reduced thermal equivalent forces [N] (reference eq. 4.18) from nodal dT (n_nodes,)."""
+        if self.rigid:
+            return np.zeros(self.n)
+        dT_e = 0.5 * (dT_nodes_K[self.elem_i] + dT_nodes_K[self.elem_j])
+        f = self.elem_EA_N * self.elem_alpha * dT_e
+        nodes = np.zeros(len(self.dof))
+        np.add.at(nodes, self.elem_i, -f)
+        np.add.at(nodes, self.elem_j, f)
+        return self.reduce_vector(nodes)
+
+    def unit_load(self, component: str, x_m: float) -> np.ndarray:
+        """Reduced load vector of a unit axial force at the node of ``component`` nearest x_m."""
+        nodes = np.zeros(len(self.dof))
+        nodes[self.node_index(component, x_m)] = 1.0
+        return self.reduce_vector(nodes)
+
+    # ------------------------------------------------------------------ balls
+    def approach_m(self, q: np.ndarray, misfit_m: float) -> np.ndarray:
+        """Ball approaches delta_b [m], shape (n_balls,)."""
+        c = self.contact.axial_factor
+        return c * (self.P @ q + 0.5 * misfit_m)
+
+    def ball_state(self, q: np.ndarray, misfit_m: float):
+        """(Q [N], dQ/ddelta [N/m]) per ball."""
+        return self.contact.load_and_stiffness(self.approach_m(q, misfit_m))
+
+    def internal_force(self, q, misfit_m, f_thermal):
+        """Residual part K u - f_th + ball reactions [N], and ball loads Q and stiffness."""
+        Q, kQ = self.ball_state(q, misfit_m)
+        c = self.contact.axial_factor
+        return self.K_bar @ q - f_thermal + self.PT @ (c * Q), Q, kQ
+
+    def tangent(self, kQ: np.ndarray) -> sp.csr_matrix:
+        """Tangent stiffness K + c^2 P^T diag(dQ/ddelta) P [N/m]."""
+        c = self.contact.axial_factor
+        return (self.K_bar + self.PT @ sp.diags(c * c * kQ) @ self.P).tocsc()
+
+    def axial_preload_N(self, Q: np.ndarray) -> dict[str, float]:
+        """Axial ball force carried by each nut, sum of c Q_b [N]."""
+        c = self.contact.axial_factor
+        return {nut: float(c * Q[self.ball_nut == nut].sum()) for nut in NUTS}
+
+    def element_force_N(self, u_nodes: np.ndarray, dT_nodes_K: np.ndarray | None) -> np.ndarray:
+        """Axial force of every bar element [N] (tension positive)."""
+        strain = (u_nodes[self.elem_j] - u_nodes[self.elem_i]) * self.elem_EA_L / self.elem_EA_N
+        if dT_nodes_K is not None:
+            strain = strain - self.elem_alpha * 0.5 * (dT_nodes_K[self.elem_i] + dT_nodes_K[self.elem_j])
+        return self.elem_EA_N * strain
+
+
+def build_system(spec, lay: BeamLayout, contact) -> BeamSystem:
+    """The assembled system with the ball contact law ``contact`` (:class:`beam.hertz.BallContact`)."""
+    s = BeamSystem(spec, lay)
+    s.contact = contact
+    return s
