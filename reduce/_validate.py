@@ -61,7 +61,7 @@ def validate_field(T_C, n_points: int) -> np.ndarray:
     T = np.array(T, dtype=np.float64)
     if not np.all(np.isfinite(T)):
         bad = int(np.flatnonzero(~np.isfinite(T))[0])
-        raise ReductionError(f"T_C must be finite; node {bad} has {T[bad]!r}")
+        raise ReductionError(f"T_C must be finite; node {bad} has {float(T[bad])!r}")
     return T
 
 
@@ -83,7 +83,7 @@ def validate_nodes(nodes_x_m, part_names: tuple[str, ...]) -> dict[str, np.ndarr
         if x.size > 1 and not np.all(np.diff(x) > 0):
             i = int(np.flatnonzero(np.diff(x) <= 0)[0])
             raise ReductionError(
-                f"nodes_x_m[{name!r}] must be strictly increasing; x[{i}] = {x[i]!r} m, x[{i + 1}] = {x[i + 1]!r} m"
+                f"nodes_x_m[{name!r}] must be strictly increasing; x[{i}] = {float(x[i])!r} m, x[{i + 1}] = {float(x[i + 1])!r} m"
             )
         out[name] = x
     return out
@@ -91,4 +91,4 @@ def validate_nodes(nodes_x_m, part_names: tuple[str, ...]) -> dict[str, np.ndarr
 
 def check_snap_tol(snap_tol_m: float) -> None:
     if not (np.isfinite(snap_tol_m) and snap_tol_m >= 0):
-        raise ReductionError(f"snap_tol_m must be a finite length >= 0 [m]; got {snap_tol_m!r}")
+        raise ReductionError(f"snap_tol_m must be a finite length >= 0 [m]; got {float(snap_tol_m)!r}")
