@@ -20,7 +20,7 @@ class BeamResult:
     converged : bool
     message : str
     failed_step : str or None, e.g. ``"thermal increment 3/10"``, ``"load step 2 (-1000 N)"``
-    residual_N : float, max residual of the last solve [N]
+    residual_N : float, 1-norm of the residual of the last solve [N]
     iterations : tuple of int, Newton iterations per load step (summed over sub-steps)
     reference_iterations : int, Newton iterations of the preload reference state
     thermal_iterations : tuple of int, Newton iterations per thermal increment

@@ -1,0 +1,336 @@
+"""Beam model: bar closed forms, rigid double nut, equilibrium, elastic and thermal trends."""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+import beam
+import spec
+from beam import hertz
+from beam.csv_io import write_ball_loads_csv, write_load_displacement_csv, write_stiffness_csv
+from beam.layout import section_area_m2
+from beam.system import build_system
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+log = logging.getLogger(__name__)
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return spec.load(EXAMPLES / "reference_bench.toml")
+
+
+@pytest.fixture(scope="module")
+def bench_result(bench):
+    return beam.solve(bench)
+
+
+def uniform_T(spec_, lay, rise):
+    T0 = spec_.operation.ref_temperature_C
+    return {c: np.full(len(lay.nodes_x_m[c]), T0 + d) for c, d in rise.items()}
+
+
+# ----------------------------------------------------------------------------- layout
+def test_layout_has_every_ball_and_part_end_as_node(bench):
+    lay = beam.layout(bench)
+    assert set(lay.components) == {"screw", "nut1", "nut2", "spacer"}
+    for nut in ("nut1", "nut2"):
+        assert len(lay.ball_x_m[nut]) == bench.balls_per_nut(nut) == 104
+        np.testing.assert_allclose(lay.nodes_x_m[nut][lay.ball_node[nut]], lay.ball_x_m[nut], atol=1e-12)
+        np.testing.assert_allclose(lay.nodes_x_m["screw"][lay.ball_screw_node[nut]], lay.ball_x_m[nut], atol=1e-12)
+        a, b = bench.part_range_mm(nut)
+        assert lay.nodes_x_m[nut][[0, -1]] * 1e3 == pytest.approx([a, b])
+    assert np.diff(lay.nodes_x_m["screw"]).max() <= bench.beam.element_size_mm * 1e-3 + 1e-12
+    for x_mm in (0.0, 60.0, 420.0, 436.0, 504.0, 516.0, 584.0, 960.0, 1000.0):
+        assert np.min(np.abs(lay.nodes_x_m["screw"] * 1e3 - x_mm)) < 1e-6
+
+
+# ----------------------------------------------------------------------------- bar closed forms
+def _screw_block(bench):
+    """The screw's bar stiffness alone (nuts detached), fixed at x = 0."""
+    lay = beam.layout(bench)
+    system = build_system(bench, lay, hertz.ball_contact(bench))
+    o, n = system.offsets["screw"], len(lay.nodes_x_m["screw"])
+    d = system.dof[o : o + n]
+    return lay, system, d
+
+
+def _screw_compliance(bench, x_m):
+    """Sum of L_i / (E A_i) over the stepped screw (journal, core, journal) [m/N]."""
+    E = bench.material_of("screw").youngs_modulus_GPa * 1e9
+    pieces = np.array([0.0, bench.seat_fixed_end_mm, bench.seat_floating_start_mm, bench.screw.length_mm]) * 1e-3
+    mids = 0.5 * (pieces[1:] + pieces[:-1])
+    A = section_area_m2(bench, "screw", mids)
+    return float(np.sum(np.diff(pieces) / (E * A)))
+
+
+def test_bar_tip_displacement_is_FL_over_EA(bench):
+    lay, system, d = _screw_block(bench)
+    K = system.K_bar[d[1:]][:, d[1:]]
+    f = np.zeros(len(d) - 1)
+    F = 1234.5
+    f[-1] = F
+    u = spla.spsolve(K.tocsc(), f)
+    expected = F * _screw_compliance(bench, lay.nodes_x_m["screw"])
+    assert u[-1] == pytest.approx(expected, rel=1e-10)
+
+
+@pytest.mark.parametrize("profile", ["uniform", "linear"])
+def test_free_thermal_elongation_is_alpha_dT_L(bench, profile):
+    lay, system, d = _screw_block(bench)
+    x = lay.nodes_x_m["screw"]
+    L = bench.screw.length_mm * 1e-3
+    dT = np.zeros(len(system.dof))
+    o = system.offsets["screw"]
+    dT[o : o + len(x)] = 3.0 if profile == "uniform" else 3.0 * x / L
+    f = system.thermal_load(dT)[d[1:]]
+    u = spla.spsolve(system.K_bar[d[1:]][:, d[1:]].tocsc(), f)
+    alpha = bench.material_of("screw").thermal_expansion_per_K
+    expected = alpha * 3.0 * L * (1.0 if profile == "uniform" else 0.5)  # alpha * integral of dT
+    assert u[-1] == pytest.approx(expected, rel=1e-10)
+
+
+@pytest.mark.parametrize("component", ["nut2", "screw"])
+def test_clamped_bar_force_is_alpha_E_A_dT(bench, component):
+    """Both ends held: N = -alpha E A dT for the prismatic nut 2; the stepped screw carries
+    N = -alpha dT L / sum(L_i / (E A_i))."""
+    lay = beam.layout(bench)
+    system = build_system(bench, lay, hertz.ball_contact(bench))
+    o, n = system.offsets[component], len(lay.nodes_x_m[component])
+    inner = system.dof[o + 1 : o + n - 1]
+    dT = np.zeros(len(system.dof))
+    dT[o : o + n] = 2.0
+    u_inner = spla.spsolve(system.K_bar[inner][:, inner].tocsc(), system.thermal_load(dT)[inner])
+    u = np.zeros(len(system.dof))
+    u[o + 1 : o + n - 1] = u_inner
+    N = system.element_force_N(u, dT)[system.elem_component == component]
+    mat = bench.material_of(component)
+    alpha, E = mat.thermal_expansion_per_K, mat.youngs_modulus_GPa * 1e9
+    if component == "nut2":
+        A = math.pi / 4 * 1e-6 * (bench.nut2.outer_diameter_mm**2 - bench.nut2.bore_diameter_mm**2)
+        expected = -alpha * E * A * 2.0
+    else:
+        expected = -alpha * 2.0 * bench.screw.length_mm * 1e-3 / _screw_compliance(bench, lay.nodes_x_m["screw"])
+    np.testing.assert_allclose(N, expected, rtol=1e-10)
+
+
+# ----------------------------------------------------------------------------- rigid double nut
+@pytest.fixture(scope="module")
+def rigid(bench):
+    return bench.with_value("beam.bodies", "rigid")
+
+
+def _single_nut_stiffness_N_per_um(s):
+    """One nut of N balls at the preload: k = d(N c K delta^1.5)/du = 1.5 N K c^2 delta0^0.5."""
+    ball = hertz.ball_contact(s)
+    N, c, K = s.balls_per_nut("nut1"), ball.axial_factor, ball.K_N_per_m15
+    delta0 = (s.preload.force_N / (N * c * K)) ** (2 / 3)
+    return 1.5 * N * K * c * c * math.sqrt(delta0) * 1e-6, delta0
+
+
+def test_rigid_each_nut_carries_the_preload(rigid):
+    r = beam.solve(rigid.with_value("loads.force_N", [0.0]))
+    assert r.converged
+    Fp = rigid.preload.force_N
+    for nut in ("nut1", "nut2"):
+        assert r.preload_N[nut]["before"] == pytest.approx(Fp, rel=1e-6)
+    ball = hertz.ball_contact(rigid)
+    Q0 = Fp / (rigid.balls_per_nut("nut1") * ball.axial_factor)
+    np.testing.assert_allclose(r.ball_normal_load_N["nut1"][0], Q0, rtol=1e-6)
+    np.testing.assert_allclose(r.ball_normal_load_N["nut2"][0], Q0, rtol=1e-6)
+
+
+def test_rigid_unloaded_nut_lifts_off_at_2_to_the_3_halves_preload(rigid):
+    lift = 2**1.5 * rigid.preload.force_N
+    r = beam.solve(rigid.with_value("loads.force_N", [0.0, -0.99 * lift, -1.01 * lift]))
+    assert r.converged
+    Q2 = r.ball_normal_load_N["nut2"]
+    assert np.all(Q2[1] > 0.0)
+    assert np.all(Q2[2] == 0.0)
+    assert r.preload_N["nut2"]["before"] > 0
+
+
+def test_rigid_pair_is_twice_as_stiff_as_one_nut(rigid):
+    Fp = rigid.preload.force_N
+    r = beam.solve(rigid.with_value("loads.force_N", [0.0, -0.1 * Fp, -0.3 * Fp]))
+    k1, _ = _single_nut_stiffness_N_per_um(rigid)
+    assert r.tangent_N_per_um[0] == pytest.approx(2 * k1, rel=0.01)
+    assert r.secant_N_per_um[1] == pytest.approx(2 * k1, rel=0.01)
+    assert r.secant_N_per_um[2] == pytest.approx(2 * k1, rel=0.01)
+
+
+def test_rigid_displacement_matches_closed_form_curve(rigid):
+    """Rigid bodies: F = N c K [(delta0 + c d)^1.5 - (delta0 - c d)^1.5] for relative displacement d."""
+    Fp = rigid.preload.force_N
+    r = beam.solve(rigid.with_value("loads.force_N", [0.0, -1000.0, -2500.0]))
+    ball = hertz.ball_contact(rigid)
+    N, c, K = rigid.balls_per_nut("nut1"), ball.axial_factor, ball.K_N_per_m15
+    _, delta0 = _single_nut_stiffness_N_per_um(rigid)
+    for F, d_um in zip(r.force_N[1:], r.displacement_um[1:]):
+        d = -d_um * 1e-6
+        model = N * c * K * ((delta0 + c * d) ** 1.5 - (delta0 - c * d) ** 1.5)
+        assert model == pytest.approx(-F, rel=1e-8)
+    assert Fp > 0
+
+
+# ----------------------------------------------------------------------------- equilibrium
+@pytest.mark.parametrize("bodies", ["elastic", "rigid"])
+@pytest.mark.parametrize("thermal", [False, True])
+def test_equilibrium_of_each_nut(bench, bodies, thermal):
+    s = bench.with_value("beam.bodies", bodies)
+    lay = beam.layout(s)
+    T = uniform_T(s, lay, {"nut1": 1.5, "screw": 0.5}) if thermal else None
+    r = beam.solve(s, T, lay)
+    assert r.converged
+    c = hertz.ball_contact(s).axial_factor
+    for k, F in enumerate(r.force_N):
+        P1 = c * r.ball_normal_load_N["nut1"][k].sum()
+        P2 = c * r.ball_normal_load_N["nut2"][k].sum()
+        scale = max(P1, P2)
+        # nut pair: ball forces on nut 1 (+x) and nut 2 (-x) balance the external load on nut 1
+        assert abs(P1 - P2 + F) <= 1e-9 * scale
+        if bodies == "elastic":
+            # each nut alone: nut 2's balls balance the spacer force, nut 1's the spacer and the load
+            assert abs(r.spacer_force_N[k] - P2) <= 1e-9 * scale
+            assert abs(P1 + F - r.spacer_force_N[k]) <= 1e-9 * scale
+    for nut in ("nut1", "nut2"):
+        assert r.preload_N[nut]["before"] == pytest.approx(s.preload.force_N, rel=1e-9)
+
+
+# ----------------------------------------------------------------------------- elastic trends
+def test_elastic_ball_loads_not_uniform_and_nut1_displaced_more(bench, bench_result):
+    """Reference Figure 33 at -2.5 kN: the loads vary along each nut, nut 1 moves more than nut 2.
+
+    Trend of this model: nut 1's balls carry more near the spacer end (load path through the
+    nut body), and the load-bearing nut 1 moves about twice as far as nut 2.
+    """
+    r = bench_result
+    k = int(np.argmin(np.abs(r.force_N + 2500.0)))
+    for nut in ("nut1", "nut2"):
+        Q = r.ball_normal_load_N[nut][k]
+        assert Q.max() / Q.min() > 1.05
+    u = r.node_displacement_um
+    u1, u2 = np.abs(u["nut1"][k]).mean(), np.abs(u["nut2"][k]).mean()
+    lay = beam.layout(bench)
+    rel = {n: (u[n][k][lay.ball_node[n]] - u["screw"][k][lay.ball_screw_node[n]]).mean() for n in ("nut1", "nut2")}
+    log.info("at -2.5 kN: mean |u| nut1 %.3f um, nut2 %.3f um; relative to screw %s", u1, u2, rel)
+    assert u1 > u2
+    assert abs(rel["nut1"]) > 1.3 * abs(rel["nut2"])
+    # loads of nut 1 exceed nut 2's under a load that pushes nut 1 onto its flank
+    assert r.ball_normal_load_N["nut1"][k].mean() > r.ball_normal_load_N["nut2"][k].mean()
+
+
+def test_elastic_is_softer_than_rigid(bench, bench_result):
+    rigid = beam.solve(bench.with_value("beam.bodies", "rigid"))
+    assert np.all(bench_result.tangent_N_per_um < rigid.tangent_N_per_um)
+    assert np.all(np.diff(bench_result.displacement_um) < 0)
+
+
+# ----------------------------------------------------------------------------- thermal
+def test_uniform_temperature_rise_is_stress_free(bench, bench_result):
+    lay = beam.layout(bench)
+    r = beam.solve(bench, uniform_T(bench, lay, {c: 5.0 for c in lay.components}), lay)
+    for nut in ("nut1", "nut2"):
+        assert r.preload_N[nut]["after"] == pytest.approx(r.preload_N[nut]["before"], rel=1e-9)
+    np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-7)
+
+
+def test_warmer_nut1_changes_preload(bench, capsys):
+    """Nut 1 warmer than nut 2 (and screw) by 1 K.
+
+    Reference section 6.3 ties a nut temperature difference to a shift of the ball loads.  In this
+    spacer-preloaded model both nuts see the same preload at zero load (equilibrium); the warmer
+    nut 1 lengthens the path ball zone -> spacer face, which acts as a longer spacer, so the
+    preload rises.  Size check: alpha dT times the distance from nut 1's ball centroid to its
+    spacer face, divided by the misfit compliance d lambda / dF_p of the reference state.
+    """
+    lay = beam.layout(bench)
+    r = beam.solve(bench, uniform_T(bench, lay, {"nut1": 1.0}), lay)
+    dP = {n: r.preload_N[n]["after"] - r.preload_N[n]["before"] for n in ("nut1", "nut2")}
+    with capsys.disabled():
+        print(f"\nnut 1 +1 K: preload change nut1 {dP['nut1']:+.2f} N, nut2 {dP['nut2']:+.2f} N; "
+              f"sensor shift at 0 N {r.displacement_um[0]:+.3f} um")
+    assert dP["nut1"] > 0 and dP["nut2"] > 0
+    assert dP["nut1"] == pytest.approx(dP["nut2"], rel=1e-9)
+    lo, hi = beam.solve(bench.with_preload(4190.0)), beam.solve(bench.with_preload(4210.0))
+    dlam_dF_um = (hi.misfit_um - lo.misfit_um) / 20.0
+    alpha = bench.material_of("nut1").thermal_expansion_per_K
+    arm_um = (bench.nut1.x_end_mm - lay.ball_x_m["nut1"].mean() * 1e3) * 1e3
+    assert dP["nut1"] == pytest.approx(alpha * 1.0 * arm_um / dlam_dF_um, rel=0.05)
+    # nut 1's flange (the sensor) moves toward -x against its own ball zone
+    assert r.displacement_um[0] < 0
+
+
+def test_warmer_screw_lowers_preload(bench):
+    lay = beam.layout(bench)
+    r = beam.solve(bench, uniform_T(bench, lay, {"screw": 1.0}), lay)
+    assert r.preload_N["nut1"]["after"] < r.preload_N["nut1"]["before"]
+
+
+# ----------------------------------------------------------------------------- failure and input
+def test_failed_solve_returns_no_numbers(bench):
+    s = bench.with_value("beam.max_newton_iterations", 1)
+    r = beam.solve(s)
+    assert not r.converged
+    assert r.failed_step is not None and r.residual_N > s.beam.tolerance_N
+    assert r.force_N.size == 0 and r.displacement_um.size == 0
+    with pytest.raises(beam.BeamInputError, match="not converged"):
+        write_load_displacement_csv("/dev/null", {"isothermal": r})
+
+
+@pytest.mark.parametrize(
+    "temps, match",
+    [
+        ({"nut3": np.zeros(3)}, "unknown component"),
+        ({"nut1": np.zeros(3)}, "shape"),
+        ({"screw": "hot"}, None),
+    ],
+)
+def test_bad_temperatures_raise(bench, temps, match):
+    with pytest.raises(ValueError, match=match):
+        beam.solve(bench, temps)
+
+
+def test_input_unchanged(bench):
+    lay = beam.layout(bench)
+    T = uniform_T(bench, lay, {"nut1": 1.0})
+    copy = {k: v.copy() for k, v in T.items()}
+    beam.solve(bench, T, lay)
+    for k in T:
+        np.testing.assert_array_equal(T[k], copy[k])
+
+
+# ----------------------------------------------------------------------------- csv
+def test_csv_writers_columns_and_values(tmp_path, bench, bench_result):
+    lay = beam.layout(bench)
+    thermal = beam.solve(bench, uniform_T(bench, lay, {"nut1": 1.0}), lay)
+    results = {"isothermal": bench_result, "thermal": thermal}
+    p1 = write_load_displacement_csv(tmp_path / "load_displacement.csv", results)
+    p2 = write_stiffness_csv(tmp_path / "stiffness.csv", results)
+    p3 = write_ball_loads_csv(tmp_path / "ball_loads.csv", results)
+    rows = list(csv.DictReader(p1.open()))
+    assert list(rows[0]) == ["case", "force_N", "displacement_um"]
+    assert len(rows) == 2 * len(bench.loads.force_N)
+    assert float(rows[3]["displacement_um"]) == pytest.approx(bench_result.displacement_um[3], rel=1e-15)
+    rows = list(csv.DictReader(p2.open()))
+    assert list(rows[0]) == ["case", "force_N", "displacement_um", "secant_N_per_um", "tangent_N_per_um"]
+    rows = list(csv.DictReader(p3.open()))
+    assert list(rows[0]) == ["case", "force_N", "nut", "ball", "x_mm", "normal_load_N"]
+    assert len(rows) == 2 * len(bench.loads.force_N) * 208
+    with pytest.raises(beam.BeamInputError, match="case"):
+        write_stiffness_csv(tmp_path / "x.csv", {"hot": thermal})
+
+
+@pytest.mark.parametrize("example", ["reference_bench.toml", "ballscrew_32x5.toml"])
+def test_examples_solve(example):
+    s = spec.load(EXAMPLES / example)
+    r = beam.solve(s)
+    assert r.converged
+    assert np.all(r.tangent_N_per_um > 0)
