@@ -1,0 +1,368 @@
+"""The sim-to-real gap diagnosis: where, which effect, how far (DESIGN 5).
+
+:func:`diagnose` fits every catalogued effect alone (bounded least squares on residuals
+normalised by the measurement std), ranks them by BIC, adds effects greedily while they pay
+(Delta BIC >= 6), reports effects that the data cannot tell apart as indistinguishable (with the
+measurement that would separate them), and measures the shrink of the residual on the fitted
+data and on held-out tests (leave one test out).
+
+Model covariance.  The material data are known within stated tolerances (:mod:`gap.nuisance`)
+and the diagnosis runs a coarse discretisation; both are carried as a covariance of the
+predictions, Sigma = I + sum_k j_k j_k^T / 3 + d d^T (uniform nuisance within +-tol has variance
+tol^2/3; d the change from halving the cell size), in units of the measurement std.  Residuals
+are whitened with its Cholesky factor, so chi2 and BIC stay on the measurement-noise scale.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import cholesky, solve_triangular
+
+from . import effects as fx
+from .forward import ForwardModel, measured_profiles
+from .measurements import Campaign
+from .nuisance import NUISANCE
+from .stats import STRONG_EVIDENCE, FitResult, bic, chi2_above_noise, covariance, fit_bounded, forward_selection
+from .where import decomposition_rows, load_step_rows, sensor_rows, stage_share
+
+log = logging.getLogger(__name__)
+
+DIAGNOSIS_DX_MM = 10.0
+CORRELATED = 0.9  # |rho| above which two effects' parameters are called strongly correlated
+CLOSE_BIC = 2.0  # BIC difference below which the data do not prefer one effect (Kass & Raftery)
+
+
+@dataclass(frozen=True)
+class EffectRow:
+    """One effect fitted alone (a ``ranking`` row of report.json).
+
+    RMS values are of the residuals normalised by the measurement std after the nuisance
+    calibration (:meth:`_Problem.calibrated`); ``heldout_*`` leave one test out (fit on the
+    others, nuisances calibrated on the others, predict it); ``*_K`` and ``*_um`` are the same
+    residuals in physical units; ``rms_raw_*`` without the calibration.
+    """
+
+    effect: str
+    params: dict
+    param_std: dict
+    delta_bic: float
+    rms_before: float
+    rms_after: float
+    heldout_rms_before: float
+    heldout_rms_after: float
+    rms_K_before: float
+    rms_K_after: float
+    rms_um_before: float
+    rms_um_after: float
+    rms_raw_before: float  # without the nuisance calibration
+    rms_raw_after: float
+    chi2: float
+    converged: bool
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    verdict: str
+    best: list
+    ranking: list  # EffectRow, best first
+    where: dict
+    selection: list  # [{effects, params, param_std, delta_bic}]
+    separating: dict | None
+    n: int
+    chi2_before: float
+    chi2_after: float
+    noise_level: dict
+    baseline_T_C: np.ndarray
+    baseline_um: np.ndarray
+    best_T_C: np.ndarray | None
+    best_um: np.ndarray | None
+    best_fit: dict = field(default_factory=dict)
+    timings_s: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        """The report.json structure (DESIGN 5 names; extra keys added, never renamed)."""
+        return {
+            "verdict": self.verdict,
+            "best": list(self.best),
+            "ranking": [r.as_dict() for r in self.ranking],
+            "where": self.where,
+            "selection": self.selection,
+            "separating_measurement": self.separating,
+            "n_observations": self.n,
+            "chi2_before": self.chi2_before,
+            "chi2_after": self.chi2_after,
+            "noise_level": self.noise_level,
+            "timings_s": self.timings_s,
+        }
+
+
+class _Problem:
+    """Data, whitening and parameter maps shared by every fit of one diagnosis."""
+
+    def __init__(self, fm: ForwardModel, campaign: Campaign, dx_mm: float):
+        self.fm, self.c = fm, campaign
+        self.y = np.concatenate([campaign.temperatures.T_C, campaign.displacement.displacement_um])
+        self.sig = np.concatenate([campaign.temperatures.std_C, campaign.displacement.std_um])
+        self.nT = len(campaign.temperatures)
+        p0 = fm.predict(None)
+        self.p0 = np.concatenate([p0.T_C, p0.displacement_um])
+        cols = []
+        for name, (_, tol) in NUISANCE.items():
+            pk = ForwardModel(fm.base_spec, campaign, dx_mm=dx_mm, nuisance={name: tol}).predict(None)
+            cols.append((np.concatenate([pk.T_C, pk.displacement_um]) - self.p0) / self.sig / np.sqrt(3.0))
+        ph = ForwardModel(fm.base_spec, campaign, dx_mm=0.5 * dx_mm).predict(None)
+        cols.append((np.concatenate([ph.T_C, ph.displacement_um]) - self.p0) / self.sig)
+        self.Jn = np.column_stack(cols)
+        self.Sigma = np.eye(len(self.y)) + self.Jn @ self.Jn.T
+
+    def calibrated(self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray) -> np.ndarray:
+        """Residuals z[evaluate] after the nuisance calibration learnt on z[train].
+
+        nu = argmin |z_train + J_train nu|^2 + |nu|^2 (the nuisances within their tolerances;
+        profiling nu out of this is the whitened chi2, Woodbury), applied to the evaluated rows.
+        """
+        J = self.Jn[train]
+        nu = -np.linalg.solve(J.T @ J + np.eye(J.shape[1]), J.T @ z[train])
+        return z[evaluate] + self.Jn[evaluate] @ nu
+
+    def rows(self, camp: Campaign) -> np.ndarray:
+        mT = np.isin(self.c.temperatures.test_id, list(camp.test_ids))
+        mD = np.isin(self.c.displacement.test_id, list(camp.test_ids))
+        return np.concatenate([np.nonzero(mT)[0], self.nT + np.nonzero(mD)[0]])
+
+    def whitener(self, idx: np.ndarray):
+        L = cholesky(self.Sigma[np.ix_(idx, idx)], lower=True)
+        return lambda z: solve_triangular(L, z, lower=True)
+
+    def predict(self, effects: dict, camp: Campaign | None = None) -> np.ndarray:
+        p = self.fm.predict(effects, campaign=camp)
+        return np.concatenate([p.T_C, p.displacement_um])
+
+
+def _params(ids):
+    ps = [(eid, p) for eid in ids for p in fx.get(eid).params]
+    return ps
+
+
+def _to_effects(ps, x) -> dict:
+    out: dict = {}
+    for (eid, p), v in zip(ps, x):
+        out.setdefault(eid, {})[p.name] = float(v)
+    return out
+
+
+def _rms(z) -> float:
+    return float(np.sqrt(np.mean(np.square(z)))) if len(z) else float("nan")
+
+
+def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_ids=fx.EFFECT_IDS,
+             threshold: float = STRONG_EVIDENCE, heldout: bool = True) -> Diagnosis:
+    """Diagnose the gap between ``spec``'s model and ``campaign``.
+
+    Parameters
+    ----------
+    spec : spec.Spec
+    campaign : Campaign
+        validated measurements (:func:`gap.measurements.load_campaign`).
+    dx_mm : float
+        thermal cell size of the diagnosis model [mm].
+    effect_ids : sequence of str
+        catalogue effects to consider (DESIGN 5 ids).
+    threshold : float
+        Delta BIC an effect must reach to count (6: strong evidence).
+    heldout : bool
+        run the leave-one-test-out check for every effect.
+    """
+    t0 = time.perf_counter()
+    timings = {}
+    for e in effect_ids:
+        fx.get(e)
+    fm = ForwardModel(spec, campaign, dx_mm=dx_mm)
+    P = _Problem(fm, campaign, dx_mm)
+    all_idx = np.arange(len(P.y))
+    W = P.whitener(all_idx)
+    n = len(P.y)
+    z0 = (P.p0 - P.y) / P.sig
+    chi2_0 = float(np.sum(W(z0) ** 2))
+    timings["setup"] = time.perf_counter() - t0
+
+    def fit_on(ids, camp=None, x0=None, scan=0):
+        ps = _params(ids)
+        idx = all_idx if camp is None else P.rows(camp)
+        Wi = W if camp is None else P.whitener(idx)
+        y, sig = P.y[idx], P.sig[idx]
+
+        def resid(x):
+            return Wi((P.predict(_to_effects(ps, x), camp) - y) / sig)
+
+        start = [p.off if eid != "heat_partition" else spec.operation.heat_partition_nut for eid, p in ps] if x0 is None else x0
+        return ps, fit_bounded(resid, start, [p.lower for _, p in ps], [p.upper for _, p in ps],
+                               [p.scale for _, p in ps], scan=scan)
+
+    # ---- every effect alone
+    singles: dict[str, tuple] = {}
+    t1 = time.perf_counter()
+    for eid in effect_ids:
+        ps, f = fit_on([eid], scan=13)
+        singles[eid] = (ps, f)
+        log.info("%s: chi2 %.1f -> %.1f (dBIC %.1f)", eid, chi2_0, f.chi2, chi2_0 - f.bic)
+    timings["single_fits"] = time.perf_counter() - t1
+    order = sorted(effect_ids, key=lambda e: singles[e][1].bic)
+
+    # ---- how far: normalised and physical RMS, on the fitted data and held out
+    t1 = time.perf_counter()
+    rows = []
+    nT = P.nT
+    for eid in order:
+        ps, f = singles[eid]
+        eff = _to_effects(ps, f.x)
+        pe = P.predict(eff)
+        ze = (pe - P.y) / P.sig
+        c0 = P.calibrated(z0, all_idx, all_idx)
+        ce = P.calibrated(ze, all_idx, all_idx)
+        ho_before, ho_after = c0, ce
+        if heldout and len(campaign.tests) > 1:
+            hb, ha = [], []
+            for t in campaign.test_ids:
+                rest = campaign.without(t)
+                _, fl = fit_on([eid], camp=rest, x0=f.x)
+                tr, ev = P.rows(rest), P.rows(campaign.subset([t]))
+                zl = (P.predict(_to_effects(ps, fl.x)) - P.y) / P.sig
+                ha.append(P.calibrated(zl, tr, ev))
+                hb.append(P.calibrated(z0, tr, ev))
+            ho_before, ho_after = np.concatenate(hb), np.concatenate(ha)
+        sT, sU = P.sig[:nT], P.sig[nT:]
+        rows.append(EffectRow(
+            effect=eid,
+            params={p.name: float(v) for (_, p), v in zip(ps, f.x)},
+            param_std={p.name: float(s) for (_, p), s in zip(ps, f.std)},
+            delta_bic=float(chi2_0 - f.bic),
+            rms_before=_rms(c0), rms_after=_rms(ce),
+            heldout_rms_before=_rms(ho_before), heldout_rms_after=_rms(ho_after),
+            rms_K_before=_rms(c0[:nT] * sT), rms_K_after=_rms(ce[:nT] * sT),
+            rms_um_before=_rms(c0[nT:] * sU), rms_um_after=_rms(ce[nT:] * sU),
+            rms_raw_before=_rms(z0), rms_raw_after=_rms(ze),
+            chi2=f.chi2, converged=f.converged,
+        ))
+    timings["heldout"] = time.perf_counter() - t1
+
+    # ---- which: significance, forward selection, identifiability
+    t1 = time.perf_counter()
+    top = order[0]
+    best_gain = chi2_0 - singles[top][1].bic
+    selection, separating, best = [], None, []
+    chi2_after = chi2_0
+    best_fx = None
+    if best_gain < threshold:
+        verdict = "unexplained" if chi2_above_noise(chi2_0, n) else "none"
+    else:
+        significant = [e for e in order if chi2_0 - singles[e][1].bic >= threshold]
+
+        def fit_set(ids):
+            x0 = []
+            for e in ids:
+                x0 += list(singles[e][1].x)
+            return fit_on(ids, x0=x0)[1]
+
+        steps = forward_selection(fit_set, [top], significant, singles[top][1], threshold)
+        for ids, f, gain in steps:
+            ps = _params(ids)
+            selection.append({"effects": ids, "params": _to_effects(ps, f.x),
+                              "param_std": _to_effects(ps, f.std), "delta_bic": float(chi2_0 - f.bic),
+                              "chi2": f.chi2})
+        final = steps[-1][1]
+        chi2_after = final.chi2
+        best_fx = _to_effects(_params(steps[-1][0]), final.x)
+        # effects the data cannot tell apart from the top one
+        twins = []
+        fA = singles[top][1]
+        for e in significant[1:]:
+            fB = singles[e][1]
+            close = fB.bic - fA.bic < CLOSE_BIC
+            ps, fj = fit_on([top, e], x0=list(fA.x) + list(fB.x))
+            kA = len(fA.x)
+            rho = float(np.max(np.abs(fj.corr[:kA, kA:])))
+            flat = bool(np.any(fj.std[:kA] > np.abs(fj.x[:kA] - np.array([p.off for _, p in ps[:kA]])))) and \
+                fj.bic > fA.bic - threshold
+            if close or (rho > CORRELATED and fB.bic - fA.bic < threshold) or (flat and fB.bic - fA.bic < threshold):
+                twins.append((e, rho, close, flat))
+        if chi2_above_noise(final.chi2, n, final.k):
+            verdict, best = "unexplained", []
+        elif twins:
+            verdict = "indistinguishable"
+            best = [top] + [t[0] for t in twins][:2]
+            separating = separating_measurement(fm, campaign, _to_effects(*_pair(singles, top)),
+                                                _to_effects(*_pair(singles, twins[0][0])))
+            separating["effects"] = [top, twins[0][0]]
+            separating["correlation"] = twins[0][1]
+        else:
+            verdict, best = "effect", [top]
+    timings["selection"] = time.perf_counter() - t1
+
+    # ---- where: residuals, decomposition, stage substitution
+    t1 = time.perf_counter()
+    base = fm.predict(None)
+    sub = fm.predict(None, measured_profiles=measured_profiles(campaign, base.profiles))
+    where = {
+        "stage_share": stage_share(campaign, base.displacement_um, sub.displacement_um),
+        "sensors": sensor_rows(campaign, base.T_C),
+        "load_steps": load_step_rows(campaign, base.displacement_um),
+        "decomposition": decomposition_rows(campaign, base.displacement_um),
+    }
+    bT = bU = None
+    if best_fx is not None:
+        pb = fm.predict(best_fx)
+        bT, bU = pb.T_C, pb.displacement_um
+        where["sensors_after"] = sensor_rows(campaign, bT)
+        where["decomposition_after"] = decomposition_rows(campaign, bU)
+    timings["where"] = time.perf_counter() - t1
+    timings["total"] = time.perf_counter() - t0
+    timings["thermal_solves"] = fm.n_solves
+    noise = {"std_C_median": float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else None,
+             "std_um_median": float(np.median(campaign.displacement.std_um)),
+             "chi2_noise_limit": float(n + 3.0 * np.sqrt(2.0 * n))}
+    return Diagnosis(verdict, best, rows, where, selection, separating, n, chi2_0, chi2_after, noise,
+                     base.T_C, base.displacement_um, bT, bU, best_fx or {}, timings)
+
+
+def _pair(singles, eid):
+    ps, f = singles[eid]
+    return ps, f.x
+
+
+def separating_measurement(fm: ForwardModel, campaign: Campaign, eff_a: dict, eff_b: dict) -> dict:
+    """The single extra observation where two fitted explanations differ most, in noise units.
+
+    Candidates: a temperature sensor anywhere along any component in any test (noise: the median
+    temperature std), and the displacement at loads from -6 to +3 kN (noise: the median
+    displacement std).
+    """
+    sT = float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else 0.05
+    sU = float(np.median(campaign.displacement.std_um))
+    best = {"z": -1.0}
+    ea, eb = fx.effect_inputs(eff_a), fx.effect_inputs(eff_b)
+    forces = np.linspace(-6000.0, 3000.0, 19)
+    for t in campaign.tests:
+        pa, pb = fm.thermal(t, ea), fm.thermal(t, eb)
+        for comp in pa:
+            x, Ta = pa[comp]
+            dT = np.abs(Ta - pb[comp][1])
+            i = int(np.argmax(dT))
+            if dT[i] / sT > best["z"]:
+                best = {"kind": "temperature", "test_id": t.id, "component": comp, "x_mm": float(x[i] * 1e3),
+                        "difference": float(dT[i]), "unit": "K", "z": float(dT[i] / sT)}
+        ua, _ = fm.structural(t, ea, pa, forces)
+        ub, _ = fm.structural(t, eb, pb, forces)
+        du = np.abs(ua - ub)
+        i = int(np.argmax(du))
+        if du[i] / sU > best["z"]:
+            best = {"kind": "displacement", "test_id": t.id, "force_N": float(forces[i]), "difference": float(du[i]),
+                    "unit": "um", "z": float(du[i] / sU)}
+    return best

@@ -1,0 +1,134 @@
+"""Statistics of the diagnosis: bounded least squares, BIC, forward selection, identifiability.
+
+Everything works on whitened residuals r(theta) (model minus data, divided by the measurement std
+and decorrelated by the model covariance), so chi2 = r . r.
+
+- Fit: ``scipy.optimize.least_squares`` (trust-region reflective, bounds), parameter covariance
+  (J^T J)^-1 from the Jacobian at the optimum (Gauss-Newton; Seber & Wild, Nonlinear
+  Regression, sec. 2.1).
+- BIC = chi2 + k ln n (Schwarz 1978, Gaussian likelihood with known variances); an effect pays
+  when it lowers BIC by 6 or more ("strong" evidence, Kass & Raftery 1995).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+log = logging.getLogger(__name__)
+
+STRONG_EVIDENCE = 6.0  # Kass & Raftery (1995): Delta BIC >= 6 is strong evidence
+
+
+def bic(chi2: float, k: int, n: int) -> float:
+    """Schwarz's criterion for Gaussian errors with known variance: chi2 + k ln n."""
+    return float(chi2 + k * math.log(n))
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Outcome of a bounded least-squares fit.
+
+    x, std : ndarray, shape (k,)   fitted parameters and their standard deviations
+    cov, corr : ndarray, shape (k, k)
+    chi2 : float   at the optimum; n, k: observations and parameters; bic
+    """
+
+    x: np.ndarray
+    std: np.ndarray
+    cov: np.ndarray
+    corr: np.ndarray
+    chi2: float
+    n: int
+    k: int
+    bic: float
+    converged: bool
+    nfev: int
+    message: str
+    residual: np.ndarray
+
+
+def covariance(J: np.ndarray) -> np.ndarray:
+    """(J^T J)^-1 via the pseudo-inverse (a flat direction gets a huge variance, not an error)."""
+    JTJ = J.T @ J
+    w, V = np.linalg.eigh(JTJ)
+    big = max(float(w.max()), 1e-300)
+    inv = np.where(w > 1e-12 * big, 1.0 / np.where(w > 0, w, 1.0), 1e12 / big)
+    return (V * inv) @ V.T
+
+
+def fit_bounded(resid, x0, lower, upper, scale=None, scan: int = 0) -> FitResult:
+    """Minimise ||resid(x)||^2 within [lower, upper].
+
+    Parameters
+    ----------
+    resid : callable, x (k,) -> ndarray (n,)
+        whitened residuals.
+    x0, lower, upper, scale : array_like, shape (k,)
+        start, bounds and typical size of each parameter.
+    scan : int
+        for k = 1, evaluate ``scan`` points across the bounds first and start at the best (guards
+        against a local minimum of a nonlinear effect).
+    """
+    lo = np.asarray(lower, dtype=float)
+    hi = np.asarray(upper, dtype=float)
+    x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    scale = np.ones_like(x0) if scale is None else np.asarray(scale, dtype=float)
+    if not np.all(hi > lo):
+        raise ValueError(f"bounds must satisfy lower < upper, got {lo} and {hi}")
+    if scan and len(x0) == 1:
+        grid = np.linspace(lo[0], hi[0], scan)
+        vals = [float(np.sum(resid(np.array([g])) ** 2)) for g in grid]
+        c0 = float(np.sum(resid(x0) ** 2))
+        if min(vals) < c0:
+            x0 = np.array([grid[int(np.argmin(vals))]])
+    # start strictly inside the bounds (trf needs an interior point)
+    span = hi - lo
+    x0 = np.clip(x0, lo + 1e-6 * span, hi - 1e-6 * span)
+    r = least_squares(resid, x0, bounds=(lo, hi), x_scale=scale, method="trf",
+                      diff_step=1e-4, xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
+    J = r.jac
+    cov = covariance(np.asarray(J))
+    std = np.sqrt(np.abs(np.diag(cov)))
+    d = np.where(std > 0, std, 1.0)
+    corr = cov / np.outer(d, d)
+    chi2 = float(np.sum(r.fun**2))
+    n, k = len(r.fun), len(x0)
+    return FitResult(r.x, std, cov, corr, chi2, n, k, bic(chi2, k, n), bool(r.status > 0), int(r.nfev),
+                     str(r.message), r.fun)
+
+
+def chi2_above_noise(chi2: float, n: int, k: int = 0, z: float = 3.0) -> bool:
+    """Is chi2 beyond what noise explains?  chi2 > dof + z sqrt(2 dof) (normal limit of chi2_dof)."""
+    dof = max(n - k, 1)
+    return bool(chi2 > dof + z * math.sqrt(2.0 * dof))
+
+
+def forward_selection(fit_set, first: list[str], candidates: list[str], first_fit: FitResult,
+                      threshold: float = STRONG_EVIDENCE, max_size: int = 3):
+    """Greedy additions while they pay: add the candidate that lowers BIC most, if by >= threshold.
+
+    ``fit_set(list of ids) -> FitResult``.  Returns the steps as (ids, FitResult, delta_bic).
+    """
+    current, cur_fit = list(first), first_fit
+    steps = [(list(current), cur_fit, 0.0)]
+    while len(current) < max_size:
+        best = None
+        for c in candidates:
+            if c in current:
+                continue
+            f = fit_set(current + [c])
+            gain = cur_fit.bic - f.bic
+            if best is None or gain > best[2]:
+                best = (c, f, gain)
+        if best is None or best[2] < threshold:
+            break
+        current = current + [best[0]]
+        cur_fit = best[1]
+        steps.append((list(current), cur_fit, best[2]))
+        log.info("forward selection: + %s (BIC -%.1f)", best[0], best[2])
+    return steps
