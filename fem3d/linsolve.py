@@ -3,6 +3,11 @@
 DESIGN 3.3 measured pyamg's smoothed aggregation CG as the fastest solver for these P1 systems.
 The hierarchy is built once; later solves with a slightly changed matrix (new film coefficients
 in the fixed-point loop) keep it as a preconditioner, which only costs iterations.
+
+CG (Saad, *Iterative Methods for Sparse Linear Systems*, alg. 9.1) and the V-cycle are written
+out here rather than taken from ``scipy.sparse.linalg.cg`` and ``aspreconditioner``: those spend
+their time in threaded BLAS reductions and in extra residual norms per cycle, which on a shared
+2-core machine made a solve ten times slower.  Inner products use ``np.einsum`` (no BLAS threads).
 """
 
 from __future__ import annotations
@@ -13,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 import pyamg
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 log = logging.getLogger(__name__)
 
@@ -27,34 +31,74 @@ class LinearSolveStats:
     residual: float
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.einsum("i,i->", a, b))
+
+
 class AMGCG:
     """CG preconditioned by one V-cycle of a smoothed-aggregation hierarchy of ``A``.
 
     Parameters
     ----------
     A : scipy.sparse matrix, shape (N, N), symmetric positive definite
+
+    Notes
+    -----
+    pyamg's default smoothers for smoothed aggregation are symmetric Gauss-Seidel sweeps, so the
+    V-cycle is a symmetric positive definite preconditioner, as CG needs.
     """
 
     def __init__(self, A: sp.spmatrix):
         self.hierarchy = pyamg.smoothed_aggregation_solver(sp.csr_matrix(A), max_coarse=500)
-        self.preconditioner = self.hierarchy.aspreconditioner(cycle="V")
+
+    def _vcycle(self, level: int, b: np.ndarray) -> np.ndarray:
+        levels = self.hierarchy.levels
+        if level == len(levels) - 1:
+            return np.asarray(self.hierarchy.coarse_solver(levels[-1].A, b)).reshape(b.shape)
+        L = levels[level]
+        x = np.zeros_like(b)
+        L.presmoother(L.A, x, b)
+        coarse = self._vcycle(level + 1, L.R @ (b - L.A @ x))
+        x += L.P @ coarse
+        L.postsmoother(L.A, x, b)
+        return x
+
+    def precondition(self, r: np.ndarray) -> np.ndarray:
+        """One V-cycle applied to ``r`` (N,)."""
+        return self._vcycle(0, r)
 
     def solve(
         self, A: sp.spmatrix, b: np.ndarray, x0: np.ndarray | None = None, rtol: float = 1e-11, maxiter: int = 2000
     ) -> tuple[np.ndarray, LinearSolveStats]:
-        """Solve A x = b; returns x (N,) and the solve's statistics."""
-        bnorm = float(np.linalg.norm(b))
+        """Solve A x = b to ||b - A x|| <= rtol ||b||; returns x (N,) and the solve's statistics."""
+        A = sp.csr_matrix(A)
+        bnorm = np.sqrt(_dot(b, b))
         if bnorm == 0.0:
             return np.zeros_like(b), LinearSolveStats(True, 0, 0.0)
-        count = [0]
-
-        def tick(_x):
-            count[0] += 1
-
-        x, info = spla.cg(A, b, x0=x0, rtol=rtol, maxiter=maxiter, M=self.preconditioner, callback=tick)
-        residual = float(np.linalg.norm(b - A @ x)) / bnorm
-        # CG's recursive residual can drift from the true one; judge by the true residual.
-        converged = info == 0 or residual <= rtol * 10.0
+        x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
+        r = b - A @ x
+        target = rtol * bnorm
+        it = 0
+        if np.sqrt(_dot(r, r)) > target:
+            z = self.precondition(r)
+            p = z.copy()
+            rz = _dot(r, z)
+            for it in range(1, maxiter + 1):
+                Ap = A @ p
+                alpha = rz / _dot(p, Ap)
+                x += alpha * p
+                r -= alpha * Ap
+                if np.sqrt(_dot(r, r)) <= target:
+                    break
+                z = self.precondition(r)
+                rz_new = _dot(r, z)
+                p *= rz_new / rz
+                p += z
+                rz = rz_new
+        true_r = b - A @ x
+        residual = np.sqrt(_dot(true_r, true_r)) / bnorm
+        # the recursive residual can drift from the true one; judge by the true residual
+        converged = residual <= 10.0 * rtol
         if not converged:
-            log.warning("AMG-CG stopped after %d iterations, relative residual %.3e", count[0], residual)
-        return x, LinearSolveStats(bool(converged), count[0], residual)
+            log.warning("AMG-CG stopped after %d iterations, relative residual %.3e", it, residual)
+        return x, LinearSolveStats(bool(converged), it, float(residual))

@@ -8,7 +8,7 @@ diagnosis fits (DESIGN 5) are plain fields, each one ``dataclasses.replace`` awa
 ``nut_screw_conductance_factor``  factor on every nut-screw contact conductance
 ``convection_factor``       factor on every convection coefficient (not on radiation)
 ``table_heat_W``            extra heat into nut 1 through the table (on ``table_heat_role``)
-``bearing_heat_W``          extra bearing heat, half at each support bearing
+``bearing_heat_W``          extra bearing heat, shared equally by the support bearings
 ``ambient_offset_K``        true air temperature minus ``ambient_C``
 =========================  ===========================================================
 """
@@ -214,9 +214,9 @@ class ThermalProblem:
         if self.table_heat_role is not None:
             add(Source("table_heat", self.table_heat_W, role=self.table_heat_role))
         if self.bearing_roles is not None:
-            for name, role in zip(("bearing_fixed", "bearing_floating"), self.bearing_roles):
-                if role is not None:
-                    add(Source(name, 0.5 * self.bearing_heat_W, role=role))
+            present = [(n, r) for n, r in zip(("bearing_fixed", "bearing_floating"), self.bearing_roles) if r is not None]
+            for name, role in present:
+                add(Source(name, self.bearing_heat_W / len(present), role=role))
         return tuple(out.values())
 
 

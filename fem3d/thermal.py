@@ -287,6 +287,7 @@ class UnitResponses:
     ambient_C : the problem's air temperature [C]
     converged : every solve (and the fixed point that froze h) converged
     stats : dict name -> LinearSolveStats
+    n_nodes : int
     """
 
     responses_K_per_W: dict
@@ -294,6 +295,7 @@ class UnitResponses:
     ambient_C: float
     converged: bool
     stats: dict
+    n_nodes: int = 0
 
     def field(self, sources_W: Mapping[str, float] | None = None, ambient_C: float | None = None) -> np.ndarray:
         """Nodal temperature [C], shape (N,), of source powers ``sources_W`` (names absent: 0 W;
@@ -305,7 +307,7 @@ class UnitResponses:
         if unknown:
             raise ValueError(f"sources_W: {unknown} unknown; allowed: {sorted(self.responses_K_per_W)}")
         air = self.ambient_C if ambient_C is None else float(ambient_C)
-        T = np.full(next(iter(self.responses_K_per_W.values())).shape, air)
+        T = np.full(self.n_nodes, air)
         for name, P in powers.items():
             T += float(P) * self.responses_K_per_W[name]
         return T
@@ -330,7 +332,10 @@ def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | N
     else:
         if state is None:
             state = solve(mesh, prob)
-        ok = state.converged
+        if not state.converged:
+            log.warning("unit responses: the state that would freeze h did not converge; none computed")
+            return UnitResponses({}, {}, prob.air_C, False, {}, mesh.n_nodes)
+        ok = True
         h_tot = [state.facet_h[f.role] for f in prob.faces]
     A = (op.K + op.robin(h_tot)).tocsr()
     solver = AMGCG(A)
@@ -339,7 +344,7 @@ def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | N
         responses[name], stats[name] = solver.solve(A, op.unit_loads[name], rtol=prob.linear_rtol)
         ok = ok and stats[name].converged
     powers = {s.name: s.power_W for s in op.sources if s.name in responses}
-    return UnitResponses(responses, powers, prob.air_C, bool(ok), stats)
+    return UnitResponses(responses, powers, prob.air_C, bool(ok), stats, mesh.n_nodes)
 
 
 # ------------------------------------------------------------------------------ output

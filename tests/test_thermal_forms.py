@@ -115,7 +115,7 @@ def manufactured_l2_error(size_m):
 
 
 def test_manufactured_solution_l2_order():
-    errs, nodes = zip(*(manufactured_l2_error(s) for s in (0.1, 0.05, 0.025)))
-    h = np.asarray(nodes, dtype=float) ** (-1.0 / 3.0)  # mesh size ~ N^(-1/3) for quasi-uniform meshes
-    orders = np.diff(np.log(errs)) / np.diff(np.log(h))
+    sizes = np.array([0.1, 0.05, 0.025])  # gmsh's target element size, halved twice
+    errs, nodes = zip(*(manufactured_l2_error(s) for s in sizes))
+    orders = np.diff(np.log(errs)) / np.diff(np.log(sizes))
     assert np.all(np.abs(orders - 2.0) < 0.2), (errs, nodes, orders)

@@ -1,0 +1,200 @@
+"""The thermal solve of examples/reference_bench.toml: heat balance, linearity, effects, outputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+import spec as specmod
+from fem3d import sources
+from fem3d.mesh import mesh_spec
+from fem3d.problem import Face, Source, ThermalProblem, ThermalProblemError, problem_from_spec
+from fem3d.thermal import solve, unit_responses, write_heat_balance_json
+from fem3d.vtk import write_temperature_vtu
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return specmod.load(EXAMPLE)
+
+
+@pytest.fixture(scope="module")
+def mesh(bench):
+    return mesh_spec(bench)
+
+
+@pytest.fixture(scope="module")
+def result(bench, mesh):
+    return solve(mesh, problem_from_spec(bench, mesh))
+
+
+def fixed_h(spec):
+    """The spec with fixed film coefficients and radiation off: a linear problem."""
+    th = spec.thermal
+    conv = dataclasses.replace(th.convection, screw=15.0, nuts=9.0, other=6.0)
+    return spec.replace(thermal=dataclasses.replace(th, radiation=False, convection=conv))
+
+
+def part_nodes(mesh, part):
+    return np.unique(mesh.tets[mesh.tet_part == mesh.part_index(part)])
+
+
+def test_friction_heat_of_preload_state(bench):
+    """Q_ns = 2 F_pre / (sin a cos phi) mu r_c omega (eqs. 3.5, 3.6, 3.17), half of it in the nuts."""
+    phi = math.atan(10.0 / (math.pi * 40.0))
+    F_n = 2 * 4200.0 / (math.sin(math.radians(45.0)) * math.cos(phi))
+    Q, share = sources.friction_heat_W(bench)
+    assert Q == pytest.approx(F_n * 0.004 * 0.020 * 2 * math.pi * 150.0 / 60.0, rel=1e-12)
+    assert share == {"nut1": 0.5, "nut2": 0.5}
+    Q2, share2 = sources.friction_heat_W(bench, {"nut1": [300.0, 300.0, 400.0], "nut2": [250.0] * 4})
+    assert share2["nut1"] == pytest.approx(0.5) and Q2 == pytest.approx(2000.0 * 0.004 * 0.020 * 2 * math.pi * 2.5)
+    Q3, share3 = sources.friction_heat_W(bench, {"nut1": 3000.0, "nut2": 1000.0})
+    assert share3 == {"nut1": 0.75, "nut2": 0.25}
+
+
+def test_friction_torque_curve_interpolated(bench):
+    op = dataclasses.replace(
+        bench.operation, friction_torque=specmod.model.FrictionTorqueCurve(rpm=(0.0, 100.0, 200.0), torque_Nm=(0.2, 0.6, 1.0))
+    )
+    Q, _ = sources.friction_heat_W(bench.replace(operation=op))
+    assert Q == pytest.approx(0.8 * 2 * math.pi * 150.0 / 60.0, rel=1e-12)
+
+
+def test_bench_heat_balance_closes(bench, result):
+    assert result.converged and result.iterations > 1
+    hb = result.heat_balance
+    assert abs(hb["relative_mismatch"]) < 1e-6
+    assert sum(hb["sources_W"].values()) == pytest.approx(sources.friction_heat_W(bench)[0], rel=1e-12)
+    # nut-screw contacts carry heat, and the table houses nut 1 (bonded): losses on every air face
+    assert all(v > 0 for v in hb["losses_W"].values())
+
+
+def test_bench_every_part_warmer_than_air(bench, mesh, result):
+    for part in mesh.part_names:
+        assert result.T_C[part_nodes(mesh, part)].min() > bench.operation.ambient_C, part
+
+
+@pytest.fixture(scope="module")
+def linear(bench, mesh):
+    """Fixed-h problem, its solve and its unit responses."""
+    prob = problem_from_spec(fixed_h(bench), mesh)
+    return prob, solve(mesh, prob), unit_responses(mesh, prob)
+
+
+def test_doubling_friction_torque_doubles_rise(bench, mesh, linear):
+    """Fixed h, no radiation: linear in the sources (by a second solve and by superposition)."""
+    p1, r1, ur = linear
+    one = fixed_h(bench)
+    two = one.with_value("operation.friction_coefficient", 2 * one.operation.friction_coefficient)
+    p2 = problem_from_spec(two, mesh)
+    assert p1.h_fixed and p2.friction.total_W == pytest.approx(2 * p1.friction.total_W, rel=1e-14)
+    r2 = solve(mesh, p2)
+    air = one.operation.ambient_C
+    rise1, rise2 = r1.T_C - air, r2.T_C - air
+    assert np.max(np.abs(rise2 - 2 * rise1)) < 1e-8 * np.max(rise2)
+    doubled = ur.field({name: 2 * P for name, P in ur.powers_W.items()})
+    assert np.max(np.abs(doubled - r2.T_C)) < 1e-8 * np.max(rise2)
+
+
+def test_effects_one_replace_away_match_superposition(bench, mesh, linear):
+    """table heat, bearing heat, heat partition and an ambient offset, each by dataclasses.replace,
+    agree with the unit responses of the unchanged problem."""
+    prob, _, ur = linear
+    Q = prob.friction.total_W
+    changed = dataclasses.replace(prob, table_heat_W=2.0, bearing_heat_W=3.0, heat_partition_nut=0.7, ambient_offset_K=1.5)
+    res = solve(mesh, changed)
+    powers = dict(ur.powers_W, table_heat=2.0, bearing_fixed=1.5, bearing_floating=1.5)
+    powers.update(nut1_raceway=0.35 * Q, nut2_raceway=0.35 * Q, screw_band=0.3 * Q)
+    expected = ur.field(powers, ambient_C=bench.operation.ambient_C + 1.5)
+    assert np.max(np.abs(res.T_C - expected)) < 1e-8 * np.max(expected - bench.operation.ambient_C)
+    assert res.heat_balance["sources_W"]["table_heat"] == 2.0
+    assert abs(res.heat_balance["relative_mismatch"]) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "factor_field, spec_path, value",
+    [
+        ("convection_factor", "thermal.convection", {"screw": 30.0, "nuts": 18.0, "other": 12.0}),
+        ("nut_screw_conductance_factor", "thermal.nut_screw_conductance_W_per_m2K", 600.0),
+    ],
+)
+def test_factor_effects_equal_the_scaled_spec(bench, mesh, linear, factor_field, spec_path, value):
+    """A factor of 2 on the problem equals the spec with the doubled coefficient (another code path)."""
+    prob, base, _ = linear
+    by_factor = solve(mesh, dataclasses.replace(prob, **{factor_field: 2.0}))
+    by_spec = solve(mesh, problem_from_spec(fixed_h(bench).with_value(spec_path, value), mesh))
+    rise = by_spec.T_C - prob.air_C
+    assert np.max(np.abs(by_factor.T_C - by_spec.T_C)) < 1e-8 * np.max(rise)
+    assert np.max(np.abs(by_factor.T_C - base.T_C)) > 1e-3 * np.max(rise)  # the effect is not nil
+
+
+def test_outputs_open_and_round_trip(tmp_path, mesh, result):
+    pytest.importorskip("pyvista")
+    import pyvista
+
+    vtu = tmp_path / "temperature.vtu"
+    write_temperature_vtu(vtu, mesh, result.T_C)
+    back = meshio.read(vtu)
+    assert np.array_equal(back.point_data["T_C"], result.T_C)
+    assert np.array_equal(back.cell_data["component"][0], mesh.tet_part)
+    grid = pyvista.read(vtu)
+    assert grid.n_points == mesh.n_nodes and grid.n_cells == mesh.n_tets
+    assert grid.volume == pytest.approx(mesh.tet_volumes_m3().sum(), rel=1e-12)
+    js = tmp_path / "heat_balance.json"
+    write_heat_balance_json(js, result)
+    data = json.loads(js.read_text())
+    assert {"sources_W", "losses_W", "relative_mismatch"} <= set(data)
+    assert data["losses_W"] == pytest.approx(result.heat_balance["losses_W"])
+
+
+def test_non_converged_fixed_point_is_flagged(bench, mesh):
+    prob = dataclasses.replace(problem_from_spec(bench, mesh), max_iterations=2)
+    res = solve(mesh, prob)
+    assert not res.converged and res.iterations == 2 and res.change_K > prob.tolerance_K
+    ur = unit_responses(mesh, prob, state=res)
+    with pytest.raises(RuntimeError):
+        ur.field()
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"convection_factor": -1.0}, "convection_factor"),
+        ({"heat_partition_nut": 1.5}, "heat_partition_nut"),
+        ({"ambient_C": float("nan")}, "ambient_C"),
+        ({"table_heat_W": 1.0, "table_heat_role": None}, "table_heat_role"),
+        ({"max_iterations": 0}, "max_iterations"),
+    ],
+)
+def test_bad_problem_fields_raise(change, field):
+    base = dict(conductivity_W_per_mK={"cyl": 1.0}, faces=(Face("side", h_W_per_m2K=1.0),), ambient_C=20.0)
+    with pytest.raises(ThermalProblemError, match=field):
+        ThermalProblem(**{**base, **change})
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: Face("side", group="sideways", diameter_m=0.1), "group"),
+        (lambda: Face("side", h_W_per_m2K=-2.0), "h_W_per_m2K"),
+        (lambda: Source("s", 1.0), "exactly one"),
+        (lambda: Source("s", -1.0, role="side"), "power_W"),
+    ],
+)
+def test_bad_parts_raise(make, field):
+    with pytest.raises(ValueError, match=field):
+        make()
+
+
+def test_unknown_source_name_raises(linear):
+    ur = linear[2]
+    with pytest.raises(ValueError, match="nut3"):
+        ur.field({"nut3_raceway": 1.0})
