@@ -56,8 +56,8 @@ def covariance(J: np.ndarray) -> np.ndarray:
     """(J^T J)^-1 via the pseudo-inverse (a flat direction gets a huge variance, not an error)."""
     JTJ = J.T @ J
     w, V = np.linalg.eigh(JTJ)
-    big = max(float(w.max()), 1e-300)
-    inv = np.where(w > 1e-12 * big, 1.0 / np.where(w > 0, w, 1.0), 1e12 / big)
+    floor = max(1e-12 * float(w.max()), 1e-30)
+    inv = 1.0 / np.maximum(w, floor)
     return (V * inv) @ V.T
 
 

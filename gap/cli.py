@@ -1,0 +1,169 @@
+"""``ballscrew diagnose | synth | blindtest``: registered on the main CLI by ``add_subcommands``.
+
+Each command function returns an exit code; bad input (SpecError, MeasurementError, EffectError:
+all ValueError) propagates to ``pipeline.cli.main``, which prints one line and exits with 2.
+:func:`main` runs the same commands standalone (``python -m gap.cli``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import tomllib
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+DEFAULT_SPEC = Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml"
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _perturbations(items) -> dict:
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ValueError(f"--perturb {item!r}: expected FIELD=VALUE, e.g. nut1.length_mm=94")
+        k, v = item.split("=", 1)
+        out[k.strip()] = _parse_value(v.strip())
+    return out
+
+
+def cmd_diagnose(args) -> int:
+    import spec as spec_mod
+    from pipeline.outdir import atomic_output_dir
+
+    from .diagnose import diagnose
+    from .measurements import load_campaign
+    from .report import write_report
+
+    s = spec_mod.load(args.spec)
+    camp = load_campaign(args.measured, s)
+    effects = tuple(args.effects.split(",")) if args.effects else None
+    kw = {"dx_mm": args.dx_mm, "heldout": not args.no_heldout}
+    if effects:
+        kw["effect_ids"] = effects
+    d = diagnose(s, camp, **kw)
+    with atomic_output_dir(args.out) as tmp:
+        write_report(tmp, d, camp, s.name, plots=not args.no_plots)
+    top = d.ranking[0]
+    print(f"verdict: {d.verdict}" + (f" ({', '.join(d.best)})" if d.best else ""))
+    print(f"best effect {top.effect}: delta BIC {top.delta_bic:.1f}, rms {top.rms_before:.2f} -> {top.rms_after:.2f}, "
+          f"held-out {top.heldout_rms_before:.2f} -> {top.heldout_rms_after:.2f}")
+    print(f"wrote {args.out}/report.md, report.json ({d.timings_s['total']:.1f} s)")
+    return 0
+
+
+def cmd_synth(args) -> int:
+    import spec as spec_mod
+    from pipeline.outdir import atomic_output_dir
+
+    from .effects import parse_assignment
+    from .synth import synthesize, write_synth
+
+    s = spec_mod.load(args.spec)
+    effects: dict = {}
+    for item in args.effect or ():
+        eid, vals = parse_assignment(item)
+        effects.setdefault(eid, {}).update(vals)
+    perturb = _perturbations(args.perturb)
+    for path, value in perturb.items():
+        s.with_value(path, value)  # validate early: SpecError names the field
+    r = synthesize(s, effects or None, seed=args.seed, perturb=perturb, noise_K=args.noise_K, noise_um=args.noise_um,
+                   jitter=not args.no_jitter)
+    with atomic_output_dir(args.out) as tmp:
+        write_synth(tmp, r)
+    if args.truth:
+        Path(args.truth).write_text(json.dumps(r.truth, indent=2), encoding="utf-8")
+    print(f"wrote {args.out}: {len(r.campaign.tests)} tests, {len(r.campaign.temperatures)} temperatures, "
+          f"{len(r.campaign.displacement)} load steps")
+    return 0
+
+
+def cmd_blindtest(args) -> int:
+    import spec as spec_mod
+
+    from .blindtest import run_blindtest
+
+    s = spec_mod.load(args.spec)
+    ids = tuple(args.effects.split(",")) if args.effects else None
+
+    def progress(t):
+        print(f"  {t.truth:<20} value {'' if t.value is None else f'{t.value:8.3f}':>8}  -> {t.verdict:<17} "
+              f"{','.join(t.best):<40} {'right' if t.right else 'WRONG':<6} shrink "
+              f"{'' if t.shrink is None else f'{100 * t.shrink:5.0f} %'} ({t.seconds:.1f} s)", flush=True)
+
+    res = run_blindtest(s, args.trials, args.null, args.seed, ids, {"dx_mm": args.dx_mm}, progress)
+    print(res.table())
+    print(f"top-1 accuracy: {100 * res.top1_accuracy:.0f} % of {len(res.effect_trials)} trials with an effect")
+    print(f"false alarms on null trials: {res.false_alarms} of {len(res.null_trials)}")
+    print(f"median held-out shrink of the residual RMS: {100 * res.median_shrink:.0f} %")
+    print(f"seed {args.seed}, {args.trials} trials per effect, {args.null} null trials")
+    if args.json:
+        Path(args.json).write_text(json.dumps({
+            "seed": args.seed, "top1_accuracy": res.top1_accuracy, "false_alarms": res.false_alarms,
+            "null_trials": len(res.null_trials), "median_heldout_shrink": res.median_shrink,
+            "trials": [t.__dict__ for t in res.trials]}, indent=2, default=list), encoding="utf-8")
+    return 0
+
+
+def add_subcommands(sub) -> None:
+    """Register ``diagnose``, ``synth`` and ``blindtest`` on an argparse subparsers object."""
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    d = sub.add_parser("diagnose", help="diagnose the sim-to-real gap against a measurement folder", formatter_class=fmt)
+    d.add_argument("spec", help="spec file (TOML)")
+    d.add_argument("--measured", required=True, help="measurement folder (DESIGN 4.1)")
+    d.add_argument("--out", required=True, help="report folder (replaced atomically)")
+    d.add_argument("--dx-mm", type=float, default=10.0, help="thermal cell size of the diagnosis model [mm]")
+    d.add_argument("--effects", help="comma-separated subset of the catalogue (default: all)")
+    d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check")
+    d.add_argument("--no-plots", action="store_true")
+    d.set_defaults(func=cmd_diagnose)
+
+    s = sub.add_parser("synth", help="write a synthetic measurement campaign with hidden effects", formatter_class=fmt)
+    s.add_argument("spec", help="spec file (TOML)")
+    s.add_argument("--effect", action="append", metavar="ID=VALUE", help="an effect switched on (repeatable)")
+    s.add_argument("--perturb", action="append", metavar="FIELD=VALUE", help="change a spec field of the truth (repeatable)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--out", required=True, help="measurement folder to write")
+    s.add_argument("--truth", help="file recording the hidden truth (JSON)")
+    s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K")
+    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um")
+    s.add_argument("--no-jitter", action="store_true", help="keep the nuisance parameters at their nominal values")
+    s.set_defaults(func=cmd_synth)
+
+    b = sub.add_parser("blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt)
+    b.add_argument("--spec", default=str(DEFAULT_SPEC))
+    b.add_argument("--trials", type=int, default=3, help="trials per effect")
+    b.add_argument("--null", type=int, default=6, help="null trials (no effect)")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--effects", help="comma-separated subset of the catalogue (default: all)")
+    b.add_argument("--dx-mm", type=float, default=10.0)
+    b.add_argument("--json", help="write the trials and figures to this file")
+    b.set_defaults(func=cmd_blindtest)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Standalone entry: the three gap commands, exit 2 on bad input."""
+    p = argparse.ArgumentParser(prog="ballscrew-gap")
+    p.add_argument("--verbose", "-v", action="store_true")
+    sub = p.add_subparsers(dest="command", required=True)
+    add_subcommands(sub)
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
