@@ -101,19 +101,61 @@ def write_msh(path, mesh) -> Path:
     return path
 
 
-def read_msh(path) -> TetMesh:
-    """Read an MSH 4.1 file written by :func:`write_msh` back into a TetMesh (without interfaces).
+def read_msh(path, reader: str = "gmsh") -> TetMesh:
+    """Read an MSH 4.1 file written by :func:`write_msh` back into a TetMesh.
 
-    Parts come from the physical volumes, roles from the physical surfaces, read with gmsh so that
-    overlapping groups survive.
+    Parts come from the physical volumes, roles from the physical surfaces.  Interfaces are rebuilt
+    from the role names: ``{nut}_bore`` / ``screw_under_{nut}`` (radial scaling from the mean radii)
+    and every ``a__b`` / ``b__a`` pair (coincident nodes).
+
+    Parameters
+    ----------
+    path : str or Path
+    reader : {"gmsh", "meshio"}
+        which library parses the file; with meshio, its ``gmsh:bounding_entities`` cell set (not a
+        physical group) is skipped.
     """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"mesh file not found: {path}")
+    if reader == "gmsh":
+        pts, parts, tets, facets = _read_gmsh(path)
+    elif reader == "meshio":
+        pts, parts, tets, facets = _read_meshio(path)
+    else:
+        raise ValueError(f"reader must be 'gmsh' or 'meshio'; got {reader!r}")
+    tet_part = np.concatenate([np.full(len(t), k) for k, t in enumerate(tets)])
+    return TetMesh(pts, np.concatenate(tets), tet_part, tuple(parts), facets, _interfaces(pts, facets))
+
+
+def _interfaces(points_m, facets):
+    from .mesh_gmsh import match_interface
+
+    out = []
+    for role in facets:
+        if role.endswith("_bore") and f"screw_under_{role[:-5]}" in facets:
+            inner = f"screw_under_{role[:-5]}"
+            r_out = np.hypot(*points_m[np.unique(facets[role])][:, 1:].T).mean()
+            r_in = np.hypot(*points_m[np.unique(facets[inner])][:, 1:].T).mean()
+            out.append(match_interface(points_m, facets, role, inner, r_out / r_in))
+    from cad.roles import contact_pair
+
+    pairs = []
+    for role in facets:
+        if "__" in role:
+            a, b = contact_pair(*role.split("__"))
+            if f"{a}__{b}" in facets and f"{b}__{a}" in facets and (a, b) not in pairs:
+                pairs.append((a, b))
+    # inner role: the first part in role-name order (as mesh_spec writes it), outer: the second
+    out += [match_interface(points_m, facets, f"{b}__{a}", f"{a}__{b}", 1.0) for a, b in pairs]
+    return tuple(out)
+
+
+def _read_gmsh(path):
     import gmsh
 
     from .mesh_gmsh import gmsh_session
 
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"mesh file not found: {path}")
     with gmsh_session():
         gmsh.merge(str(path))
         tags, coords, _ = gmsh.model.mesh.getNodes()
@@ -121,19 +163,40 @@ def read_msh(path) -> TetMesh:
         lookup = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
         lookup[tags] = np.arange(tags.size)
         pts = np.asarray(coords).reshape(-1, 3)
-        parts, tets, tet_part, facets = [], [], [], {}
+        parts, tets, facets = [], [], {}
         for dim, ptag in gmsh.model.getPhysicalGroups():
-            name = gmsh.model.getPhysicalName(dim, ptag)
+            if dim not in (2, 3):
+                continue
+            want, nper = (4, 4) if dim == 3 else (2, 3)
             blocks = []
             for ent in gmsh.model.getEntitiesForPhysicalGroup(dim, ptag):
                 types, _, nodes = gmsh.model.mesh.getElements(dim, ent)
-                want = 4 if dim == 3 else 2
-                blocks += [np.asarray(n, dtype=np.int64).reshape(-1, 3 if dim == 2 else 4) for t, n in zip(types, nodes) if t == want]
-            arr = lookup[np.concatenate(blocks)] if blocks else np.empty((0, 4 if dim == 3 else 3), dtype=np.int64)
+                blocks += [np.asarray(n, dtype=np.int64).reshape(-1, nper) for t, n in zip(types, nodes) if t == want]
+            arr = lookup[np.concatenate(blocks)] if blocks else np.empty((0, nper), dtype=np.int64)
+            name = gmsh.model.getPhysicalName(dim, ptag)
             if dim == 3:
-                tet_part.append(np.full(len(arr), len(parts)))
                 parts.append(name)
                 tets.append(arr)
-            elif dim == 2:
+            else:
                 facets[name] = arr
-    return TetMesh(pts, np.concatenate(tets), np.concatenate(tet_part), tuple(parts), facets)
+    return pts, parts, tets, facets
+
+
+def _read_meshio(path):
+    import meshio
+
+    m = meshio.read(path)
+    dims = {name: int(v[1]) for name, v in m.field_data.items()}
+    parts, tets, facets = [], [], {}
+    for name, blocks in m.cell_sets.items():
+        if name.startswith("gmsh:"):  # meshio's bookkeeping (gmsh:bounding_entities), not a group
+            continue
+        want, nper = ("tetra", 4) if dims[name] == 3 else ("triangle", 3)
+        arr = [m.cells[k].data[idx] for k, idx in enumerate(blocks) if idx is not None and len(idx) and m.cells[k].type == want]
+        arr = np.concatenate(arr).astype(np.int64) if arr else np.empty((0, nper), dtype=np.int64)
+        if dims[name] == 3:
+            parts.append(name)
+            tets.append(arr)
+        else:
+            facets[name] = arr
+    return np.asarray(m.points, dtype=float), parts, tets, facets

@@ -82,8 +82,39 @@ def _fragment(part_vols: dict[str, list[int]]) -> dict[str, list[int]]:
     return result
 
 
-def _size_field(spec, size: float, nut_size: float) -> None:
-    """Box field: ``nut_size`` over the nut pair (with the screw under it), ``size`` elsewhere."""
+def _thin_annulus_caps(faces) -> list[tuple[list[int], float]]:
+    """Size caps for the circles of thin annular end faces (curve tags, size [mm]).
+
+    Where a ring face is narrower than the sagitta of the chords on its outer circle, the chords
+    cross the inner circle and gmsh splits the curve mesh to recover the boundary, which breaks
+    the nut-bore periodicity (e.g. the 0.2 mm ring of a nut end face left outside the spacer).
+    A chord h on radius r has sagitta h^2 / (8 r); keeping it below half the width w gives
+    h < sqrt(4 r w); the cap is half that, applied to every circle in that plane up to r.
+    """
+    circles = {}
+    for _, c in gmsh.model.getEntities(1):
+        if gmsh.model.getType(1, c) == "Circle":
+            x0, y0, _, x1, y1, _ = gmsh.model.getBoundingBox(1, c)
+            circles[c] = (0.5 * (x0 + x1), 0.5 * (y1 - y0))
+    caps = []
+    for tag, face in faces.items():
+        if face.kind != "xplane":
+            continue
+        _, down = gmsh.model.getAdjacencies(2, tag)
+        radii = sorted({round(circles[c][1], 9) for c in down if c in circles})
+        if len(radii) < 2:
+            continue
+        w = min(b - a for a, b in zip(radii, radii[1:]))
+        r = radii[-1]
+        x = face.x_min
+        same_plane = [c for c, (cx, cr) in circles.items() if abs(cx - x) < 1e-4 and cr < r + 1e-4]
+        caps.append((same_plane, 0.5 * float(np.sqrt(4.0 * r * w))))
+    return caps
+
+
+def _size_field(spec, size: float, nut_size: float, caps) -> None:
+    """Box field: ``nut_size`` over the nut pair (with the screw under it), ``size`` elsewhere;
+    the minimum with the curve caps."""
     x0, x1 = spec.nut1.x_start_mm, spec.nut2.x_end_mm
     r = max(0.5 * (n.flange_diameter_mm or n.outer_diameter_mm) for n in (spec.nut1, spec.nut2))
     f = gmsh.model.mesh.field
@@ -96,7 +127,22 @@ def _size_field(spec, size: float, nut_size: float) -> None:
         f.setNumber(box, f"{ax}Min", -r - nut_size)
         f.setNumber(box, f"{ax}Max", r + nut_size)
     f.setNumber(box, "Thickness", 2.0 * size)
-    f.setAsBackgroundMesh(box)
+    fields = [box]
+    for curves, h in caps:
+        if h >= min(size, nut_size) or not curves:
+            continue
+        c = f.add("Constant")
+        f.setNumbers(c, "CurvesList", curves)
+        f.setNumber(c, "VIn", h)
+        f.setNumber(c, "IncludeBoundary", 1)
+        fields.append(c)
+        log.debug("size cap %.3g mm on curves %s", h, curves)
+    if len(fields) > 1:
+        m = f.add("Min")
+        f.setNumbers(m, "FieldsList", fields)
+        f.setAsBackgroundMesh(m)
+    else:
+        f.setAsBackgroundMesh(box)
     gmsh.option.setNumber("Mesh.MeshSizeMax", size)
     gmsh.option.setNumber("Mesh.MeshSizeMin", 0.0)
 
@@ -184,7 +230,7 @@ def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = No
         vol_part = {t: p for p, tags in part_vols.items() for t in tags}
         roles, faces = _classify(rules, vol_part)
         _set_nut_periodicity(rules, roles, faces)
-        _size_field(spec, size, nut_size)
+        _size_field(spec, size, nut_size, _thin_annulus_caps(faces))
         t1 = time.perf_counter()
         g.generate(3)
         t2 = time.perf_counter()
