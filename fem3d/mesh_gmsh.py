@@ -32,7 +32,7 @@ class MeshingError(RuntimeError):
 
 
 @contextlib.contextmanager
-def gmsh_session(threads: int = 1, seed: int = 1, algorithm_3d: int = 1):
+def gmsh_session(threads: int = 1, seed: int = 1, algorithm_3d: int = 10):
     """A gmsh model with fixed options, removed (and gmsh finalized if we started it) on exit.
 
     Parameters
@@ -42,7 +42,8 @@ def gmsh_session(threads: int = 1, seed: int = 1, algorithm_3d: int = 1):
     seed : int
         ``Mesh.RandomSeed``.
     algorithm_3d : int
-        ``Mesh.Algorithm3D`` (1 = Delaunay).
+        ``Mesh.Algorithm3D`` (10 = HXT: about twice as fast as 1 = Delaunay here, and reproducible
+        with one thread).
     """
     started = not gmsh.isInitialized()
     if started:
