@@ -1,0 +1,313 @@
+"""The reference's own 1D thermal model (section 4.3) as the fast path beside 3D + reduce.
+
+Every part is a bar along x on the beam stations (screw, nuts, spacer, and the table and bearing
+housings when the spec has them), solved with :func:`beam.network1d.solve_network`:
+
+- conduction along each part (eq. 4.4, steady);
+- convection and linearised radiation from the exposed surfaces as [H] (eqs. 4.15, 4.16): the
+  spec's correlation of each surface group, h at the part's area-mean surface temperature (as in
+  ``fem3d``), radiation local;
+- thermal connections between overlapping parts (reference section 4.1): nut bore to screw with
+  the contact conductance h_c per unit nut-bore area, nut 1 to the table, bearings to their seats;
+  bonded spacer ends share the nut's end temperature.  A 1D bar carries the cross-section mean
+  temperature, so each connection adds the radial conduction from the contact surface to each
+  part's mean: 1/(8 pi k) per unit length for a solid cylinder (parabolic profile, DESIGN 6's
+  solid-cylinder form) and ln(r_m / r) / (2 pi k) for an annulus to its area-mean radius
+  r_m = sqrt((r_i^2 + r_o^2) / 2) (an approximation of this module);
+- heat sources: the friction heat Q_ns = M omega (eq. 3.5, M from the torque curve or eq. 3.6 via
+  :mod:`fem3d.sources`), Q_n = share * Q_ns on the nuts' bores in proportion to their ball loads,
+  Q_s on the screw's working band (eq. 3.4); the heat pad on the table; bearing heat.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fem3d import convection as conv
+from fem3d import sources as fsrc
+
+from .errors import BeamInputError
+from .layout import NUTS, BeamLayout
+from .layout import layout as make_layout
+from .network1d import Bar, Face, LineSource, Link, solve_network
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Thermal1DResult:
+    """Outcome of the 1D thermal model.
+
+    Attributes
+    ----------
+    converged, iterations, change_K : fixed point on h(T)
+    fields : dict component -> (x_m (n_i,), T_C (n_i,)); beam components at the layout nodes
+    temperatures : dict component -> T_C (n_i,), ready for :func:`beam.solve`
+    heat_balance : {"sources_W": {name: W}, "losses_W": {face: W}, "relative_mismatch": float}
+    """
+
+    converged: bool
+    iterations: int
+    change_K: float
+    fields: dict
+    temperatures: dict
+    heat_balance: dict
+
+
+def _annulus(d_in_m, d_out_m):
+    return math.pi / 4.0 * (d_out_m**2 - d_in_m**2)
+
+
+def _r_mean(r_i, r_o):
+    return math.sqrt(0.5 * (r_i**2 + r_o**2))
+
+
+def _shell_R(r_a, r_b, k):
+    """Radial conduction resistance per unit length between radii r_a < r_b [m K / W]."""
+    return math.log(r_b / r_a) / (2.0 * math.pi * k)
+
+
+def _grid(spec, lay: BeamLayout) -> np.ndarray:
+    x = [lay.nodes_x_m["screw"]]
+    for part in ("table", "bearing_fixed", "bearing_floating"):
+        if getattr(spec, part) is not None:
+            x.append(1e-3 * np.asarray(spec.part_range_mm(part)))
+    g = np.unique(np.round(np.concatenate(x) / 1e-9) * 1e-9)
+    return g[np.concatenate([[True], np.diff(g) > 1e-9])]
+
+
+def _section_m(spec, part, x_m):
+    """(area m2 per element midpoint, outer diameter m per element) of a part for conduction."""
+    mid_mm = 1e3 * 0.5 * (x_m[1:] + x_m[:-1])
+    if part == "screw":
+        sc = spec.screw
+        d = np.full(len(mid_mm), sc.outer_diameter_mm)
+        if sc.bearing_seat_diameter_mm is not None:
+            seat = (mid_mm < spec.seat_fixed_end_mm) | (mid_mm > spec.seat_floating_start_mm)
+            d[seat] = sc.bearing_seat_diameter_mm
+        d = 1e-3 * d
+        return math.pi / 4.0 * d**2, d
+    if part in NUTS:
+        n = getattr(spec, part)
+        a, b = n.body_range_mm
+        D = 1e-3 * np.where((mid_mm >= a) & (mid_mm <= b), n.outer_diameter_mm, n.flange_diameter_mm or n.outer_diameter_mm)
+        return math.pi / 4.0 * (D**2 - (1e-3 * n.bore_diameter_mm) ** 2), D
+    if part == "spacer":
+        s = spec.spacer
+        D = np.full(len(mid_mm), 1e-3 * s.outer_diameter_mm)
+        return np.full(len(mid_mm), _annulus(1e-3 * s.bore_diameter_mm, 1e-3 * s.outer_diameter_mm)), D
+    if part == "table":
+        t = spec.table
+        A = 1e-6 * t.width_mm * (t.top_z_mm - t.bottom_z_mm) - math.pi / 4.0 * (1e-3 * spec.nut1.outer_diameter_mm) ** 2
+        return np.full(len(mid_mm), A), np.full(len(mid_mm), 1e-3 * (t.top_z_mm - t.bottom_z_mm))
+    h = getattr(spec, part)
+    d_seat = 1e-3 * (spec.screw.bearing_seat_diameter_mm or spec.screw.outer_diameter_mm)
+    return np.full(len(mid_mm), _annulus(d_seat, 1e-3 * h.outer_diameter_mm)), np.full(len(mid_mm), 1e-3 * h.outer_diameter_mm)
+
+
+def solve(
+    spec,
+    layout: BeamLayout | None = None,
+    ball_normal_load_N=None,
+    *,
+    heat_partition_nut: float | None = None,
+    nut_screw_conductance_factor: float = 1.0,
+    convection_factor: float = 1.0,
+    table_heat_W: float = 0.0,
+    bearing_heat_W: float = 0.0,
+    ambient_offset_K: float = 0.0,
+) -> Thermal1DResult:
+    """Steady 1D temperatures of the spec's parts at the beam layout nodes.
+
+    Parameters
+    ----------
+    spec : spec.Spec
+    layout : BeamLayout, optional (default ``beam.layout(spec)``)
+    ball_normal_load_N : mapping nut -> ball normal loads [N], optional
+        for F_n in eq. 3.6 and the nuts' heat shares; None uses the preload state
+    heat_partition_nut, nut_screw_conductance_factor, convection_factor, table_heat_W,
+    bearing_heat_W, ambient_offset_K :
+        the thermal effects of the gap diagnosis (DESIGN 5), same meaning as in
+        :class:`fem3d.problem.ThermalProblem`; neutral values leave the spec's model.
+    """
+    for name, v, lo in (
+        ("nut_screw_conductance_factor", nut_screw_conductance_factor, 0.0),
+        ("convection_factor", convection_factor, 0.0),
+        ("table_heat_W", table_heat_W, 0.0),
+        ("bearing_heat_W", bearing_heat_W, 0.0),
+    ):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= lo):
+            raise BeamInputError(f"{name}: got {v!r}; allowed: a finite number >= {lo}")
+    if not (isinstance(ambient_offset_K, (int, float)) and math.isfinite(ambient_offset_K)):
+        raise BeamInputError(f"ambient_offset_K: got {ambient_offset_K!r}; allowed: a finite number")
+    share_nut = spec.operation.heat_partition_nut if heat_partition_nut is None else heat_partition_nut
+    if not (isinstance(share_nut, (int, float)) and 0.0 <= share_nut <= 1.0):
+        raise BeamInputError(f"heat_partition_nut: got {share_nut!r}; allowed: 0..1")
+
+    lay = layout if layout is not None else make_layout(spec)
+    th = spec.thermal
+    T_air = spec.operation.ambient_C + ambient_offset_K
+    grid = _grid(spec, lay)
+    parts = [p for p in spec.parts]
+    bars, faces, links, sources = {}, [], [], []
+    rng = {p: 1e-3 * np.asarray(spec.part_range_mm(p)) for p in parts}
+    D_out = {}
+    for p in parts:
+        a, b = rng[p]
+        x = grid[(grid >= a - 1e-9) & (grid <= b + 1e-9)]
+        A, D = _section_m(spec, p, x)
+        bars[p] = Bar(p, x, A, spec.material_of(p).thermal_conductivity_W_per_mK)
+        D_out[p] = D
+    k = {p: bars[p].k_W_per_mK for p in parts}
+
+    def h_of(group, diameter_m):
+        return lambda Tm: convection_factor * float(conv.h_for_role(spec, group, diameter_m, np.array([Tm]))[0])
+
+    def eps(p):
+        return spec.material_of(p).emissivity if th.radiation else 0.0
+
+    def mids(p):
+        x = bars[p].x_m
+        return 0.5 * (x[1:] + x[:-1])
+
+    def covered(p, others):
+        m = np.zeros(len(bars[p].x_m) - 1, dtype=bool)
+        for o in others:
+            if o in rng:
+                m |= (mids(p) > rng[o][0]) & (mids(p) < rng[o][1])
+        return m
+
+    # ---------------------------------------------------------------- convecting faces
+    groups = {"screw": ("screw", spec.screw.outer_diameter_mm * 1e-3)}
+    for n in NUTS:
+        groups[n] = ("nuts", getattr(spec, n).outer_diameter_mm * 1e-3)
+    if spec.spacer is not None:
+        groups["spacer"] = ("other", spec.spacer.outer_diameter_mm * 1e-3)
+    if spec.table is not None:
+        groups["table"] = ("other", (spec.table.top_z_mm - spec.table.bottom_z_mm) * 1e-3)
+    for bname in ("bearing_fixed", "bearing_floating"):
+        if getattr(spec, bname) is not None:
+            groups[bname] = ("resting", getattr(spec, bname).outer_diameter_mm * 1e-3)
+
+    for p in parts:
+        x = bars[p].x_m
+        group, dchar = groups[p]
+        h = h_of(group, dchar)
+        if p == "screw":
+            cover = covered(p, ["nut1", "nut2", "bearing_fixed", "bearing_floating"])
+            perim = np.where(cover, 0.0, math.pi * D_out[p])
+        elif p in NUTS:
+            cover = covered(p, ["table"]) if p == "nut1" else np.zeros(len(x) - 1, dtype=bool)
+            perim = np.where(cover, 0.0, math.pi * D_out[p])
+        elif p == "table":
+            t = spec.table
+            perim = np.full(len(x) - 1, 2e-3 * (t.width_mm + t.top_z_mm - t.bottom_z_mm))
+        else:
+            perim = math.pi * D_out[p]
+        faces.append(Face(f"{p}_air", p, "lateral", h, perimeter_m=perim, emissivity=eps(p)))
+        # end faces and section steps, exposed unless bonded to a neighbour
+        A = bars[p].area_m2
+        abut = set()
+        if p == "nut1":
+            abut.add(len(x) - 1)  # against the spacer, or nut 2 when they abut
+        elif p == "nut2":
+            abut.add(0)
+        elif p == "spacer":
+            abut |= {0, len(x) - 1}
+        ends = {0: A[0], len(x) - 1: A[-1]}
+        for node, area in ends.items():
+            if node not in abut:
+                faces.append(Face(f"{p}_air", p, "point", h, node=node, area_m2=float(area), emissivity=eps(p)))
+        steps = np.flatnonzero(np.abs(np.diff(A)) > 1e-12)
+        for e in steps:
+            faces.append(Face(f"{p}_air", p, "point", h, node=int(e + 1), area_m2=float(abs(A[e + 1] - A[e])), emissivity=eps(p)))
+
+    # ---------------------------------------------------------------- thermal connections
+    r_s = 0.5e-3 * spec.screw.outer_diameter_mm
+    R_screw_core = 1.0 / (8.0 * math.pi * k["screw"])
+    for n in NUTS:
+        nut = getattr(spec, n)
+        r_b, r_o = 0.5e-3 * nut.bore_diameter_mm, 0.5e-3 * nut.outer_diameter_mm
+        h_c = th.nut_screw_conductance_W_per_m2K * nut_screw_conductance_factor
+        R = R_screw_core + _shell_R(r_b, _r_mean(r_b, r_o), k[n])
+        R = R + (1.0 / (h_c * 2.0 * math.pi * r_b) if h_c > 0 else math.inf)
+        if math.isfinite(R):
+            links.append(Link(n, "screw", rng[n][0], rng[n][1], G_per_m=1.0 / R))
+    if spec.table is not None:
+        nut = spec.nut1
+        r_b, r_o = 0.5e-3 * nut.bore_diameter_mm, 0.5e-3 * nut.outer_diameter_mm
+        r_eq = math.sqrt(bars["table"].area_m2[0] / math.pi + r_o**2)
+        R = _shell_R(_r_mean(r_b, r_o), r_o, k["nut1"]) + _shell_R(r_o, _r_mean(r_o, r_eq), k["table"])
+        if th.nut_table_conductance_W_per_m2K is not None:
+            R += 1.0 / (th.nut_table_conductance_W_per_m2K * 2.0 * math.pi * r_o)
+        links.append(Link("table", "nut1", rng["table"][0], rng["table"][1], G_per_m=1.0 / R))
+    if spec.spacer is not None:
+        pairs = (("nut1", rng["spacer"][0]), ("nut2", rng["spacer"][1]))
+        for n, x0 in pairs:
+            if th.spacer_nut_conductance_W_per_m2K is None:
+                links.append(Link(n, "spacer", x0, bonded=True))
+            else:
+                nut = getattr(spec, n)
+                area = _annulus(1e-3 * max(nut.bore_diameter_mm, spec.spacer.bore_diameter_mm),
+                                1e-3 * min(nut.outer_diameter_mm, spec.spacer.outer_diameter_mm))
+                links.append(Link(n, "spacer", x0, G_point=th.spacer_nut_conductance_W_per_m2K * area))
+    else:
+        links.append(Link("nut1", "nut2", rng["nut1"][1], bonded=True))
+    d_seat = 1e-3 * (spec.screw.bearing_seat_diameter_mm or spec.screw.outer_diameter_mm)
+    for bname in ("bearing_fixed", "bearing_floating"):
+        if bname in bars:
+            r_i, r_o = 0.5 * d_seat, 0.5e-3 * getattr(spec, bname).outer_diameter_mm
+            R = R_screw_core + _shell_R(r_i, _r_mean(r_i, r_o), k[bname])
+            if th.bearing_screw_conductance_W_per_m2K is not None:
+                R += 1.0 / (th.bearing_screw_conductance_W_per_m2K * 2.0 * math.pi * r_i)
+            links.append(Link(bname, "screw", rng[bname][0], rng[bname][1], G_per_m=1.0 / R))
+
+    # ---------------------------------------------------------------- sources
+    Q_ns, share = fsrc.friction_heat_W(spec, ball_normal_load_N)
+    Q_n = share_nut * Q_ns
+    for n in NUTS:
+        sources.append(LineSource(f"{n}_raceway", n, rng[n][0], rng[n][1], Q_n * share[n]))
+    band = 1e-3 * np.asarray(spec.working_band_mm)
+    sources.append(LineSource("screw_band", "screw", band[0], band[1], Q_ns - Q_n))
+    if spec.operation.heat_pad_W > 0:
+        if spec.table is None:
+            raise BeamInputError("operation.heat_pad_W: > 0 without a table; allowed: 0 unless the spec has a table")
+        sources.append(LineSource("heat_pad", "table", rng["table"][0], rng["table"][1], spec.operation.heat_pad_W))
+    if table_heat_W > 0:
+        a, b = rng["table"] if spec.table is not None else 1e-3 * np.asarray(spec.nut1.body_range_mm)
+        sources.append(LineSource("table_heat", "nut1", a, b, table_heat_W))
+    seats = {"bearing_fixed": (0.0, 1e-3 * spec.seat_fixed_end_mm), "bearing_floating": (1e-3 * spec.seat_floating_start_mm, 1e-3 * spec.screw.length_mm)}
+    for bname, own in (("bearing_fixed", spec.operation.bearing_heat_fixed_W), ("bearing_floating", spec.operation.bearing_heat_floating_W)):
+        P = own + 0.5 * bearing_heat_W
+        if P <= 0:
+            continue
+        if bname in bars:
+            sources.append(LineSource(bname, bname, rng[bname][0], rng[bname][1], P))
+        else:
+            a, b = seats[bname]
+            if b - a <= 0:
+                a, b = (0.0, lay.nodes_x_m["screw"][1]) if bname == "bearing_fixed" else (lay.nodes_x_m["screw"][-2], lay.nodes_x_m["screw"][-1])
+            sources.append(LineSource(bname, "screw", a, b, P))
+
+    res = solve_network(
+        list(bars.values()), faces, links, sources, T_air_C=T_air,
+        h_rad=lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air),
+        tol_K=th.tolerance_K, max_iterations=th.max_iterations,
+    )
+    fields, temps = {}, {}
+    for p in parts:
+        x_p, T_p = res.x_m[p], res.T_C[p]
+        if p in lay.nodes_x_m:
+            xl = lay.nodes_x_m[p]
+            fields[p] = (xl, np.interp(xl, x_p, T_p))
+        else:
+            fields[p] = (x_p, T_p)
+        temps[p] = fields[p][1]
+    balance = {"sources_W": res.sources_W, "losses_W": res.losses_W, "relative_mismatch": res.relative_mismatch}
+    if not res.converged:
+        log.warning("1D thermal: h fixed point not converged after %d iterations (change %.3g K)", res.iterations, res.change_K)
+    return Thermal1DResult(res.converged, res.iterations, res.change_K, fields, temps, balance)
