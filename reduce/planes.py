@@ -55,7 +55,7 @@ class PlaneCuts:
     """The cut polygons of every (component, beam node), independent of the field.
 
     Rows are the beam nodes of all components, component after component in the order of
-    ``components``; pairs are the (tetrahedron, plane) cuts, sorted by row.
+    ``components``; pairs are the (tetrahedron, plane) cuts with area, shared faces once.
 
     Attributes
     ----------
@@ -68,7 +68,7 @@ class PlaneCuts:
     area_m2 : ndarray, shape (R,)
         section areas [m^2], all > 0.
     pair_row : ndarray, shape (P,)
-        row of each cut, non-decreasing.
+        row of each cut.
     node_a, node_b : ndarray, shape (P, 4)
         mesh nodes whose edge carries each of the four polygon points.
     t : ndarray, shape (P, 4)
@@ -125,9 +125,10 @@ class PlaneCuts:
         mean = np.bincount(self.pair_row, integral_linear(values, self.tri_area_m2), n_rows) / self.area_m2
         centred = values - mean[self.pair_row, None]
         var = np.bincount(self.pair_row, integral_square(centred, self.tri_area_m2), n_rows) / self.area_m2
-        starts = np.searchsorted(self.pair_row, np.arange(n_rows))
-        t_min = np.minimum.reduceat(values.min(axis=1), starts)
-        t_max = np.maximum.reduceat(values.max(axis=1), starts)
+        t_min = np.full(n_rows, np.inf)
+        t_max = np.full(n_rows, -np.inf)
+        np.minimum.at(t_min, self.pair_row, values.min(axis=1))
+        np.maximum.at(t_max, self.pair_row, values.max(axis=1))
         comp = np.repeat(np.arange(len(self.components)), np.diff(self.row_offsets))
         return ReducedTemperatures(
             components=self.components,
@@ -205,7 +206,8 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     tol = float(snap_tol_m)
 
     tx = X[tet]
-    xmin, xmax = tx.min(axis=1), tx.max(axis=1)
+    xmin = np.minimum(np.minimum(tx[:, 0], tx[:, 1]), np.minimum(tx[:, 2], tx[:, 3]))
+    xmax = np.maximum(np.maximum(tx[:, 0], tx[:, 1]), np.maximum(tx[:, 2], tx[:, 3]))
     components = tuple(nodes)
     x_all = np.concatenate([nodes[c] for c in components])
     row_offsets = np.concatenate([[0], np.cumsum([nodes[c].size for c in components])])
@@ -222,8 +224,9 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     pair_row = np.concatenate(pair_row)
 
     d = tx[pair_tet] - x_all[pair_row, None]
-    side = np.where(d < -tol, 0, np.where(d > tol, 2, 1))
-    code = side @ PATTERN_WEIGHTS
+    # side of each vertex: 0 below, 1 on (within tol), 2 above
+    side = (d >= -tol).view(np.int8) + (d > tol).view(np.int8)
+    code = side[:, 0] + 3 * side[:, 1] + 9 * side[:, 2] + 27 * side[:, 3]
     kind = KIND[code]
     keep = kind != NONE
     face = np.flatnonzero(kind == FACE)
@@ -236,22 +239,20 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
         keep[face] = False
         keep[face[first]] = True
     pair_tet, pair_row, d, code = pair_tet[keep], pair_row[keep], d[keep], code[keep]
-    order = np.argsort(pair_row, kind="stable")
-    pair_tet, pair_row, d, code = pair_tet[order], pair_row[order], d[order], code[order]
 
     local = EDGES[code]
     la, lb = local[..., 0], local[..., 1]
+    rows = np.arange(pair_tet.size)[:, None]
     tv = tet[pair_tet]
-    node_a = np.take_along_axis(tv, la, axis=1)
-    node_b = np.take_along_axis(tv, lb, axis=1)
-    da = np.take_along_axis(d, la, axis=1)
-    db = np.take_along_axis(d, lb, axis=1)
-    edge = la != lb
+    node_a, node_b = tv[rows, la], tv[rows, lb]
+    da, db = d[rows, la], d[rows, lb]
     # on an edge from below to above, x_a + t (x_b - x_a) = x0 for t = d_a / (d_a - d_b), in (0, 1)
-    t = np.divide(da, da - db, out=np.zeros_like(da), where=edge)
-    ya = points[node_a][..., 1:]
-    yz = ya + t[..., None] * (points[node_b][..., 1:] - ya)
-    tri_area = np.column_stack([_tri_area(yz[:, 0], yz[:, 1], yz[:, 2]), _tri_area(yz[:, 0], yz[:, 2], yz[:, 3])])
+    t = np.divide(da, da - db, out=np.zeros_like(da), where=la != lb)
+    Y, Z = points[:, 1], points[:, 2]
+    ya, za = Y[node_a], Z[node_a]
+    y = ya + t * (Y[node_b] - ya)
+    z = za + t * (Z[node_b] - za)
+    tri_area = np.column_stack([_tri_area(y, z, 1, 2), _tri_area(y, z, 2, 3)])
 
     area = np.bincount(pair_row, tri_area.sum(axis=1), x_all.size)
     empty = np.flatnonzero(~(area > 0))
@@ -259,9 +260,9 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
         r = int(empty[0])
         k = int(np.searchsorted(row_offsets, r, side="right") - 1)
         name = components[k]
-        lo_x, hi_x = xmin[tpart == names.index(name)].min(), xmax[tpart == names.index(name)].max()
+        lo_x, hi_x = float(xmin[tpart == names.index(name)].min()), float(xmax[tpart == names.index(name)].max())
         raise ReductionError(
-            f"beam node {r - row_offsets[k]} of component {name!r} at x = {x_all[r]!r} m cuts no tetrahedron of "
+            f"beam node {r - row_offsets[k]} of component {name!r} at x = {float(x_all[r])!r} m cuts no tetrahedron of "
             f"{name!r} with positive area (the component spans x = {lo_x!r} .. {hi_x!r} m)"
         )
     log.info("cut %d planes of %d components: %d polygons", x_all.size, len(components), pair_row.size)
@@ -280,10 +281,9 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     )
 
 
-def _tri_area(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
-    """Areas of triangles given by (P, 2) in-plane (y, z) vertices [m^2]."""
-    e1, e2 = p1 - p0, p2 - p0
-    return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+def _tri_area(y: np.ndarray, z: np.ndarray, i: int, j: int) -> np.ndarray:
+    """Areas of the triangles (p0, p_i, p_j) of each polygon, from (P, 4) point coordinates [m^2]."""
+    return 0.5 * np.abs((y[:, i] - y[:, 0]) * (z[:, j] - z[:, 0]) - (z[:, i] - z[:, 0]) * (y[:, j] - y[:, 0]))
 
 
 def reduce_field(points_m, tets, T_C, tet_part, part_names, nodes_x_m, snap_tol_m: float | None = None) -> ReducedTemperatures:
