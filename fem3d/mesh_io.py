@@ -101,7 +101,7 @@ def write_msh(path, mesh) -> Path:
     return path
 
 
-def read_msh(path, reader: str = "gmsh") -> TetMesh:
+def read_msh(path, reader: str = "gmsh", interfaces=None) -> TetMesh:
     """Read an MSH 4.1 file written by :func:`write_msh` back into a TetMesh.
 
     Parts come from the physical volumes, roles from the physical surfaces.  Interfaces are rebuilt
@@ -114,6 +114,8 @@ def read_msh(path, reader: str = "gmsh") -> TetMesh:
     reader : {"gmsh", "meshio"}
         which library parses the file; with meshio, its ``gmsh:bounding_entities`` cell set (not a
         physical group) is skipped.
+    interfaces : sequence of (outer_role, inner_role, scale), optional
+        pairs to match instead of the naming convention (``scale`` = outer radius / inner radius).
     """
     path = Path(path)
     if not path.is_file():
@@ -125,7 +127,13 @@ def read_msh(path, reader: str = "gmsh") -> TetMesh:
     else:
         raise ValueError(f"reader must be 'gmsh' or 'meshio'; got {reader!r}")
     tet_part = np.concatenate([np.full(len(t), k) for k, t in enumerate(tets)])
-    return TetMesh(pts, np.concatenate(tets), tet_part, tuple(parts), facets, _interfaces(pts, facets))
+    if interfaces is None:
+        ifaces = _interfaces(pts, facets)
+    else:
+        from .mesh_gmsh import match_interface
+
+        ifaces = tuple(match_interface(pts, facets, o, i, s) for o, i, s in interfaces)
+    return TetMesh(pts, np.concatenate(tets), tet_part, tuple(parts), facets, ifaces)
 
 
 def _interfaces(points_m, facets):

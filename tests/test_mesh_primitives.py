@@ -100,3 +100,12 @@ def test_bad_input_names_the_argument(call, word):
 
 def test_meshing_error_is_runtime_error():
     assert issubclass(MeshingError, RuntimeError)
+
+
+def test_volume_deficit_converges_at_second_order():
+    """Chords inscribed in the circle miss t^2/6 of the area (t = h/R): halving h quarters it."""
+    R, L = 0.02, 0.05
+    sizes = [0.008, 0.004, 0.002]
+    deficits = [1 - mesh_cylinder(R, L, h).tet_volumes_m3().sum() / (np.pi * R * R * L) for h in sizes]
+    order = np.polyfit(np.log(sizes), np.log(deficits), 1)[0]
+    assert order == pytest.approx(2.0, abs=0.3)
