@@ -44,17 +44,25 @@ def _solve(J, r):
 def newton(fun, x0: np.ndarray, tol: float, max_iterations: int, max_halvings: int = 30) -> NewtonOutcome:
     """Solve fun(x)[0] = 0.
 
-    ``fun(x)`` returns (residual (n,), Jacobian (n, n) sparse or dense).  Each Newton step is
-    halved until the residual's 2-norm decreases (Armijo condition, c = 1e-4).  Converged when the
-    1-norm of the residual (the largest force imbalance any group of unknowns can have) is below
-    ``tol``, or, when no descent is left (round-off), every residual entry is below ``tol``.
+    ``fun(x)`` returns (residual (n,), Jacobian (n, n) sparse or dense) or, optionally, also the
+    round-off floor of the residual's 1-norm (eps times the summed magnitudes of the terms that
+    cancel in it).  Each Newton step is halved until the residual's 2-norm decreases (Armijo
+    condition, c = 1e-4).  Converged when the 1-norm of the residual (the largest force imbalance
+    any group of unknowns can have) is below ``tol``, or when every residual entry is below ``tol``
+    and the 1-norm has reached the round-off floor (or no descent is left).
     """
+    def call(x):
+        out = fun(x)
+        return (out[0], out[1], out[2]) if len(out) == 3 else (out[0], out[1], 0.0)
+
     x = np.array(x0, dtype=float)
-    r, J = fun(x)
+    r, J, floor = call(x)
     res = float(np.sum(np.abs(r)))
     for it in range(max_iterations + 1):
         if res <= tol:
             return NewtonOutcome(x, True, it, res, "converged")
+        if res <= floor and float(np.max(np.abs(r))) <= tol:
+            return NewtonOutcome(x, True, it, res, "converged (1-norm at the round-off floor)")
         if it == max_iterations:
             break
         try:
@@ -67,7 +75,7 @@ def newton(fun, x0: np.ndarray, tol: float, max_iterations: int, max_halvings: i
         step = 1.0
         for _ in range(max_halvings):
             x_new = x + step * dx
-            r_new, J_new = fun(x_new)
+            r_new, J_new, floor_new = call(x_new)
             if np.all(np.isfinite(r_new)) and np.linalg.norm(r_new) <= (1.0 - 1e-4 * step) * norm0:
                 break
             step *= 0.5
@@ -77,7 +85,7 @@ def newton(fun, x0: np.ndarray, tol: float, max_iterations: int, max_halvings: i
                 # every single equation already meets the tolerance
                 return NewtonOutcome(x, True, it, res, "converged (1-norm at the round-off floor)")
             return NewtonOutcome(x, False, it + 1, res, "line search failed to reduce the residual")
-        x, r, J = x_new, r_new, J_new
+        x, r, J, floor = x_new, r_new, J_new, floor_new
         res = float(np.sum(np.abs(r)))
         log.debug("newton it %d step %.3g residual %.3e", it + 1, step, res)
     return NewtonOutcome(x, False, max_iterations, res, f"no convergence in {max_iterations} iterations")

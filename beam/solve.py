@@ -103,7 +103,7 @@ def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit):
     def fun_at(f):
         def fun(x):
             r, Q, kQ = system.internal_force(x, lam, f)
-            return r, system.tangent(kQ)
+            return r, system.tangent(kQ), system.roundoff_floor_N(x, f, Q)
 
         return fun
 

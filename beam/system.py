@@ -183,6 +183,12 @@ class BeamSystem:
         c = self.contact.axial_factor
         return self.K_bar @ q - f_thermal + self.PT @ (c * Q), Q, kQ
 
+    def roundoff_floor_N(self, q, f_load, Q) -> float:
+        """Round-off floor of the residual's 1-norm: 64 eps times the summed term magnitudes."""
+        c = self.contact.axial_factor
+        terms = abs(self.K_bar) @ np.abs(q) + np.abs(f_load) + abs(self.PT) @ (c * Q)
+        return float(64.0 * np.finfo(float).eps * terms.sum())
+
     def tangent(self, kQ: np.ndarray) -> sp.csr_matrix:
         """Tangent stiffness K + c^2 P^T diag(dQ/ddelta) P [N/m]."""
         c = self.contact.axial_factor
