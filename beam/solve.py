@@ -149,6 +149,8 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     contact = contact if contact is not None else hertz.ball_contact(spec)
     system = build_system(spec, lay, contact)
     dT = temperature_rise_K(spec, lay, system, temperatures)
+    if dT is not None and system.rigid:
+        log.info("bodies = 'rigid': the temperature field strains nothing and leaves the preload unchanged")
     tol, maxit = spec.beam.tolerance_N, spec.beam.max_newton_iterations
     bodies = spec.beam.bodies
     base = dict(bodies=bodies, thermal=dT is not None, n_balls={n: len(lay.ball_x_m[n]) for n in NUTS})

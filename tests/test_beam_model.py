@@ -334,3 +334,14 @@ def test_examples_solve(example):
     r = beam.solve(s)
     assert r.converged
     assert np.all(r.tangent_N_per_um > 0)
+
+
+def test_bearing_spring_translates_the_screw_only(bench, bench_result):
+    """An axial spring k_b at x = 0 carries the whole load: the screw end moves F / k_b, and the
+    nut-to-screw reading is unchanged (the spring is in series with everything it measures)."""
+    k_b = 400.0  # N/um
+    r = beam.solve(bench.with_value("beam.fixed_bearing_stiffness_N_per_um", k_b))
+    assert r.converged
+    np.testing.assert_allclose(r.node_displacement_um["screw"][:, 0], r.force_N / k_b, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(bench_result.node_displacement_um["screw"][:, 0], 0.0, atol=0.0)
