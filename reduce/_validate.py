@@ -32,7 +32,8 @@ def validate_tets(tets, n_points: int) -> np.ndarray:
     lo, hi = int(t.min()), int(t.max())
     if lo < 0 or hi >= n_points:
         raise ReductionError(f"tets must index points_m (0..{n_points - 1}); found node indices {lo}..{hi}")
-    return np.array(t, dtype=np.intp)
+    # int32 halves the memory traffic of the gathers; indices beyond it stay int64
+    return np.array(t, dtype=np.int32 if n_points < np.iinfo(np.int32).max else np.intp)
 
 
 def validate_part_names(part_names) -> tuple[str, ...]:

@@ -25,10 +25,11 @@ rounding error of a few ulp are still taken whole.
 
 Cost
 ----
-Each tetrahedron's x-extent ``[x_min, x_max]`` is located in the sorted node positions of its
-component by binary search; that gives the contiguous range of planes it meets, and only these
-(tetrahedron, plane) pairs are formed and cut.  The work is O(M log n) for the search plus O(number
-of cut tetrahedra), never O(planes x tetrahedra), and there is no Python loop over tetrahedra.
+Each mesh node is located among the sorted plane positions by binary search; a tetrahedron's
+x-extent ``[x_min, x_max]`` then spans a contiguous range of planes (the union of its vertices'
+ranges), and only these (tetrahedron, plane) pairs are formed and cut.  The work is O(N log n) for
+the search, O(M) to gather the ranges, plus O(number of cut tetrahedra); never O(planes x
+tetrahedra), and there is no Python loop over tetrahedra.
 """
 
 from __future__ import annotations
@@ -144,18 +145,37 @@ class PlaneCuts:
         )
 
 
-def _pairs(xmin, xmax, tet_part, part_idx, xs, tol):
-    """(tetrahedron, plane-within-component) pairs whose x-extents overlap, without a P x M test."""
-    sel = np.flatnonzero(tet_part == part_idx)
-    lo = np.searchsorted(xs, xmin[sel] - tol, side="left")
-    hi = np.searchsorted(xs, xmax[sel] + tol, side="right")
-    count = hi - lo
-    hit = count > 0
-    sel, lo, count = sel[hit], lo[hit], count[hit]
-    total = int(count.sum())
-    first = np.repeat(np.cumsum(count) - count, count)
-    plane = np.repeat(lo, count) + (np.arange(total) - first)
-    return np.repeat(sel, count), plane, sel.size
+def _pairs(tet, tet_part, components, names, nodes, X, tol):
+    """(tetrahedron, row) pairs whose x-extents meet the planes, without a planes x tetrahedra test.
+
+    The planes of all components are merged into one sorted array G.  A binary search per mesh
+    node gives the range of G within ``tol`` of it; a tetrahedron's range is the union of its
+    vertices' (search is monotone), so it meets G[lo:hi].  ``cum[g]``, the number of a
+    component's planes below G[g], turns that into the component's own planes.
+    """
+    G = np.unique(np.concatenate([nodes[c] for c in components]))
+    g = np.searchsorted(G, X - tol, side="left").astype(np.int32)[tet]
+    lo = np.minimum(np.minimum(g[:, 0], g[:, 1]), np.minimum(g[:, 2], g[:, 3]))
+    g = np.searchsorted(G, X + tol, side="right").astype(np.int32)[tet]
+    hi = np.maximum(np.maximum(g[:, 0], g[:, 1]), np.maximum(g[:, 2], g[:, 3]))
+    met = np.flatnonzero(hi > lo)
+    lo, hi, part = lo[met], hi[met], tet_part[met]
+    pair_tet, pair_row = [], []
+    offset = 0
+    for name in components:
+        xs = nodes[name]
+        cum = np.searchsorted(xs, G, side="left")
+        cum = np.append(cum, xs.size)
+        sel = np.flatnonzero(part == names.index(name))
+        first, count = cum[lo[sel]], cum[hi[sel]] - cum[lo[sel]]
+        hit = count > 0
+        sel, first, count = met[sel[hit]], first[hit], count[hit]
+        start = np.repeat(np.cumsum(count) - count, count)
+        pair_tet.append(np.repeat(sel, count))
+        pair_row.append(offset + np.repeat(first, count) + (np.arange(start.size) - start))
+        log.debug("component %s: %d planes, %d candidate cuts", name, xs.size, start.size)
+        offset += xs.size
+    return np.concatenate(pair_tet), np.concatenate(pair_row)
 
 
 def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: float | None = None) -> PlaneCuts:
@@ -205,25 +225,16 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     v.check_snap_tol(snap_tol_m)
     tol = float(snap_tol_m)
 
-    tx = X[tet]
-    xmin = np.minimum(np.minimum(tx[:, 0], tx[:, 1]), np.minimum(tx[:, 2], tx[:, 3]))
-    xmax = np.maximum(np.maximum(tx[:, 0], tx[:, 1]), np.maximum(tx[:, 2], tx[:, 3]))
     components = tuple(nodes)
     x_all = np.concatenate([nodes[c] for c in components])
     row_offsets = np.concatenate([[0], np.cumsum([nodes[c].size for c in components])])
-
-    pair_tet, pair_row = [], []
-    for k, name in enumerate(components):
+    for name in components:
         if not np.any(tpart == names.index(name)):
             raise ReductionError(f"component {name!r} has no tetrahedra in the mesh (tet_part never equals its index)")
-        tets_k, plane_k, n_sel = _pairs(xmin, xmax, tpart, names.index(name), nodes[name], tol)
-        pair_tet.append(tets_k)
-        pair_row.append(plane_k + row_offsets[k])
-        log.debug("component %s: %d planes, %d candidate cuts over %d tetrahedra", name, nodes[name].size, tets_k.size, n_sel)
-    pair_tet = np.concatenate(pair_tet)
-    pair_row = np.concatenate(pair_row)
+    pair_tet, pair_row = _pairs(tet, tpart, components, names, nodes, X, tol)
 
-    d = tx[pair_tet] - x_all[pair_row, None]
+    tv = tet[pair_tet]
+    d = X[tv] - x_all[pair_row, None]
     # side of each vertex: 0 below, 1 on (within tol), 2 above
     side = (d >= -tol).view(np.int8) + (d > tol).view(np.int8)
     code = side[:, 0] + 3 * side[:, 1] + 9 * side[:, 2] + 27 * side[:, 3]
@@ -233,17 +244,16 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     if face.size:
         # a face on the plane inside the component belongs to the tetrahedra on both sides: once
         on_local = EDGES[code[face], :3, 0]
-        verts = np.sort(np.take_along_axis(tet[pair_tet[face]], on_local, axis=1), axis=1)
+        verts = np.sort(np.take_along_axis(tv[face], on_local, axis=1), axis=1)
         key = np.column_stack([pair_row[face], verts])
         _, first = np.unique(key, axis=0, return_index=True)
         keep[face] = False
         keep[face[first]] = True
-    pair_tet, pair_row, d, code = pair_tet[keep], pair_row[keep], d[keep], code[keep]
+    tv, pair_row, d, code = tv[keep], pair_row[keep], d[keep], code[keep]
 
     local = EDGES[code]
     la, lb = local[..., 0], local[..., 1]
-    rows = np.arange(pair_tet.size)[:, None]
-    tv = tet[pair_tet]
+    rows = np.arange(tv.shape[0])[:, None]
     node_a, node_b = tv[rows, la], tv[rows, lb]
     da, db = d[rows, la], d[rows, lb]
     # on an edge from below to above, x_a + t (x_b - x_a) = x0 for t = d_a / (d_a - d_b), in (0, 1)
@@ -260,7 +270,8 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
         r = int(empty[0])
         k = int(np.searchsorted(row_offsets, r, side="right") - 1)
         name = components[k]
-        lo_x, hi_x = float(xmin[tpart == names.index(name)].min()), float(xmax[tpart == names.index(name)].max())
+        span = X[tet[tpart == names.index(name)]]
+        lo_x, hi_x = float(span.min()), float(span.max())
         raise ReductionError(
             f"beam node {r - row_offsets[k]} of component {name!r} at x = {float(x_all[r])!r} m cuts no tetrahedron of "
             f"{name!r} with positive area (the component spans x = {lo_x!r} .. {hi_x!r} m)"
