@@ -96,14 +96,17 @@ def render_temperature(path, vtu_path, clip_normal: str | None = "y", clim=None,
     if clip_normal is not None:
         if clip_normal not in ("x", "y", "z"):
             raise ValueError(f"clip plane normal {clip_normal!r} unknown; allowed: 'x', 'y', 'z' or none")
-        grid = grid.clip(normal=clip_normal, origin=grid.center, invert=False)
+        # keep the half below the plane; the camera then looks at the cut face from above it
+        grid = grid.clip(normal=clip_normal, origin=grid.center, invert=True)
     p = pv.Plotter(off_screen=True, window_size=list(window_size))
     p.set_background("white")
-    p.add_mesh(grid, scalars="T_C", cmap="inferno", clim=clim, show_edges=False,
+    p.add_mesh(grid, scalars="T_C", cmap="inferno", clim=clim, show_edges=False, lighting=False,
                scalar_bar_args={"title": "T [°C]", "color": "black"})
     p.add_text("temperature field", color="black", font_size=10)
-    p.view_isometric()
-    p.camera.zoom(1.4)
+    view = {"x": (1.0, 0.35, 0.45), "y": (0.3, 1.0, 0.9), "z": (0.3, 0.6, 1.0), None: (0.35, 1.0, 0.6)}
+    p.view_vector(view[clip_normal], viewup=(0, 0, 1) if clip_normal != "z" else (0, 1, 0))
+    p.reset_camera()
+    p.camera.zoom(1.5)
     p.screenshot(str(path))
     p.close()
     return Path(path)

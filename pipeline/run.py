@@ -136,7 +136,19 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict):
     return mesh, stored / "assembly.step", stored / "mesh.msh"
 
 
-def preload_normal_load_N(s, layout) -> float:
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def preload_normal_load_N(s, layout) -> dict:
     """Summed ball normal load of both nuts in the isothermal preload state (input of eq. 3.6).
 
     Solved with the single load step 0 N so that it does not depend on the spec's load steps.
@@ -147,14 +159,15 @@ def preload_normal_load_N(s, layout) -> float:
     ref = beam.solve(s0, None, layout=layout)
     if not ref.converged:
         raise StageError("beam", f"preload state did not converge: {ref.message}")
-    return float(sum(np.sum(ref.ball_normal_load_N[nut][0]) for nut in ("nut1", "nut2")))
+    return {nut: np.asarray(ref.ball_normal_load_N[nut][0]) for nut in ("nut1", "nut2")}
 
 
 def _stage_thermal(s, mesh, F_n_N: float, cache: StageCache, force: bool, clock: _Clock, hits: dict):
     from fem3d import problem as fproblem
     from fem3d import thermal as fthermal
 
-    key = stage_key(s, "thermal", THERMAL_SECTIONS) + f"-{F_n_N:.6e}"
+    total = sum(float(np.sum(v)) for v in F_n_N.values())
+    key = stage_key(s, "thermal", THERMAL_SECTIONS) + f"-{total:.9e}"
     entry = None if force else cache.lookup("thermal", key)
     if entry is not None:
         hits["thermal"] = True
@@ -169,9 +182,12 @@ def _stage_thermal(s, mesh, F_n_N: float, cache: StageCache, force: bool, clock:
         prob = _wrap("thermal", fproblem.problem_from_spec, s, mesh, ball_normal_load_N=F_n_N)
         res = _wrap("thermal", fthermal.solve, mesh, prob)
         if not res.converged:
-            raise StageError("thermal", f"did not converge: {res.message}")
-    hb = fthermal.heat_balance_dict(res)
-    info = fthermal.result_info(res)
+            raise StageError("thermal", f"did not converge: {res.iterations} fixed-point iterations, "
+                             f"last change {res.change_K:.3g} K, linear residual {res.residual:.3g}")
+    hb = res.heat_balance
+    info = {"converged": bool(res.converged), "fixed_point_iterations": int(res.iterations),
+            "linear_residual": float(res.residual), "last_change_K": float(res.change_K),
+            "timings_s": res.timings_s, "stats": _jsonable(res.stats), "h_W_per_m2K": res.h_W_per_m2K}
 
     def write(folder: Path):
         np.savez_compressed(folder / "field.npz", T_C=res.T_C)
@@ -223,7 +239,7 @@ def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict
     import beam
 
     T_max, T_mean = part_statistics(mesh, T)
-    stiffness_rows = beam.stiffness_rows(results)
+    stiffness_rows = [dict(case=case, **row) for case, r in results.items() for row in r.stiffness_rows()]
     return {
         "spec": s.name,
         "heat_input_W": float(sum(hb["sources_W"].values())),
@@ -297,7 +313,7 @@ def run(spec, out: str | Path | None = None, *, cache_dir="default", force: bool
             temps = {c: np.asarray(reduced.component(c).T_mean_C) for c in layout.nodes_x_m if c in mesh.part_names}
             th = _wrap("beam", beam.solve, s, temps, layout=layout)
             if not th.converged:
-                raise StageError("beam", f"thermal solve did not converge at step {th.failed_step}: {th.message}")
+                raise StageError("beam", f"thermal solve did not converge at {th.failed_step}: {th.message}")
         results["thermal"] = th
 
     summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
@@ -325,7 +341,9 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     shutil.copyfile(step_path, folder / "assembly.step")
     shutil.copyfile(msh_path, folder / "mesh.msh")
     fvtk.write_temperature_vtu(folder / "temperature.vtu", result.mesh, result.T_C)
-    (folder / "heat_balance.json").write_text(json.dumps(result.heat_balance, indent=2))
+    hb = dict(result.heat_balance)
+    hb.update({k: result.thermal_info[k] for k in ("converged", "fixed_point_iterations", "linear_residual")})
+    (folder / "heat_balance.json").write_text(json.dumps(_jsonable(hb), indent=2))
     result.reduced.to_csv(folder / "reduced_temperatures.csv")
     result.reduced.write_vtu(folder / "beam.vtu")
     beam.write_load_displacement_csv(folder / "load_displacement.csv", result.beam)
@@ -339,7 +357,7 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     plots.plot_load_displacement(folder / "load_displacement.png", curves, title=f"{s.name}: load-displacement")
     F = np.asarray(result.beam["isothermal"].force_N)
     i = int(np.argmax(np.abs(F)))
-    loads = {case: {nut: (np.asarray(r.ball_x_m[nut]) * 1e3, np.asarray(r.ball_normal_load_N[nut][i]))
+    loads = {case: {nut: (np.asarray(r.ball_x_mm[nut]), np.asarray(r.ball_normal_load_N[nut][i]))
                     for nut in ("nut1", "nut2")} for case, r in result.beam.items()}
     plots.plot_ball_loads(folder / "ball_loads.png", loads, float(F[i]), title=f"{s.name}: ball normal loads")
     if render:
