@@ -55,7 +55,7 @@ def _polygon(below: list[int], on: list[int], above: list[int]) -> tuple[int, li
 
 def _build() -> tuple[np.ndarray, np.ndarray]:
     kind = np.zeros(81, dtype=np.int8)
-    edges = np.zeros((81, 4, 2), dtype=np.int64)
+    edges = np.zeros((81, 4, 2), dtype=np.int8)
     for sides in itertools.product(range(3), repeat=4):
         code = int(np.dot(sides, PATTERN_WEIGHTS))
         below = [v for v in range(4) if sides[v] == 0]

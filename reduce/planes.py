@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as v
-from .cut_table import EDGES, FACE, KIND, NONE, PATTERN_WEIGHTS
+from .cut_table import EDGES, FACE, KIND, NONE
 from .errors import ReductionError
 from .integrate import integral_linear, integral_square
 from .result import ReducedTemperatures
@@ -237,7 +237,7 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     d = X[tv] - x_all[pair_row, None]
     # side of each vertex: 0 below, 1 on (within tol), 2 above
     side = (d >= -tol).view(np.int8) + (d > tol).view(np.int8)
-    code = side[:, 0] + 3 * side[:, 1] + 9 * side[:, 2] + 27 * side[:, 3]
+    code = side[:, 0] + 3 * side[:, 1] + 9 * side[:, 2] + 27 * side[:, 3]  # cut_table.PATTERN_WEIGHTS; int8, <= 80
     kind = KIND[code]
     keep = kind != NONE
     face = np.flatnonzero(kind == FACE)
