@@ -227,6 +227,10 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     cg_iterations, t_solve, t_robin = [], 0.0, 0.0
     converged, change, stats = False, np.inf, LinearSolveStats(True, 0, 0.0)
     n_iter = 0
+    # Inexact fixed point (forcing terms as in Eisenstat & Walker, SIAM J. Sci. Comput. 17, 1996):
+    # early solves need only be accurate against the change h(T) still makes; the last one is
+    # solved to linear_rtol, so the converged field and its heat balance are at full precision.
+    rtol = prob.linear_rtol if prob.h_fixed else max(prob.linear_rtol, 1e-4)
     for n_iter in range(1, prob.max_iterations + 1):
         t1 = time.perf_counter()
         h_tot = [c + r for c, r in zip(h_conv, h_rad)]
@@ -235,7 +239,7 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
         t_robin += t2 - t1
         if solver is None:
             solver = AMGCG(A)
-        new, stats = solver.solve(A, b, x0=theta if n_iter > 1 else None, rtol=prob.linear_rtol)
+        new, stats = solver.solve(A, b, x0=theta if n_iter > 1 else None, rtol=rtol)
         t_solve += time.perf_counter() - t2
         cg_iterations.append(stats.iterations)
         change = float(np.max(np.abs(new - theta))) if n_iter > 1 else float(np.max(np.abs(new)))
@@ -245,9 +249,11 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
         if prob.h_fixed:
             converged, change = True, 0.0
             break
-        if n_iter > 1 and change < prob.tolerance_K:
+        if n_iter > 1 and change < prob.tolerance_K and rtol <= prob.linear_rtol:
             converged = True
             break
+        scale = max(float(np.max(np.abs(theta))), 1e-300)
+        rtol = prob.linear_rtol if change < prob.tolerance_K else max(prob.linear_rtol, min(1e-4, 1e-3 * change / scale))
         h_conv, h_rad = op.film_coefficients(air + theta)
     h_tot = [c + r for c, r in zip(h_conv, h_rad)]
     balance = _heat_balance(op, powers, theta, h_conv, h_rad)
