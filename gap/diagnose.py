@@ -111,34 +111,44 @@ class _Problem:
         self.y = np.concatenate([campaign.temperatures.T_C, campaign.displacement.displacement_um])
         self.sig = np.concatenate([campaign.temperatures.std_C, campaign.displacement.std_um])
         self.nT = len(campaign.temperatures)
+        self.dx_mm = dx_mm
         p0 = fm.predict(None)
         self.p0 = np.concatenate([p0.T_C, p0.displacement_um])
-        cols = []
-        for name, (_, tol) in NUISANCE.items():
-            pk = ForwardModel(fm.base_spec, campaign, dx_mm=dx_mm, nuisance={name: tol}).predict(None)
-            cols.append((np.concatenate([pk.T_C, pk.displacement_um]) - self.p0) / self.sig / np.sqrt(3.0))
-        ph = ForwardModel(fm.base_spec, campaign, dx_mm=0.5 * dx_mm).predict(None)
-        cols.append((np.concatenate([ph.T_C, ph.displacement_um]) - self.p0) / self.sig)
-        self.Jn = np.column_stack(cols)
+        self.Jn = self.nuisance_columns(None)
         self.Sigma = np.eye(len(self.y)) + self.Jn @ self.Jn.T
 
-    def calibrated(self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray) -> np.ndarray:
+    def nuisance_columns(self, effects: dict | None) -> np.ndarray:
+        """Prediction changes per nuisance (1 std of a uniform within the tolerance) and from
+        halving the cell size, at the state ``effects``, in units of the measurement std, (n, m)."""
+        fm, campaign, dx_mm = self.fm, self.c, self.dx_mm
+        p = self.predict(effects)
+        cols = []
+        for name, (_, tol) in NUISANCE.items():
+            pk = ForwardModel(fm.base_spec, campaign, dx_mm=dx_mm, nuisance={name: tol}).predict(effects)
+            cols.append((np.concatenate([pk.T_C, pk.displacement_um]) - p) / self.sig / np.sqrt(3.0))
+        ph = ForwardModel(fm.base_spec, campaign, dx_mm=0.5 * dx_mm).predict(effects)
+        cols.append((np.concatenate([ph.T_C, ph.displacement_um]) - p) / self.sig)
+        return np.column_stack(cols)
+
+    def calibrated(self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray, Jn: np.ndarray | None = None) -> np.ndarray:
         """Residuals z[evaluate] after the nuisance calibration learnt on z[train].
 
         nu = argmin |z_train + J_train nu|^2 + |nu|^2 (the nuisances within their tolerances;
         profiling nu out of this is the whitened chi2, Woodbury), applied to the evaluated rows.
         """
-        J = self.Jn[train]
+        Jn = self.Jn if Jn is None else Jn
+        J = Jn[train]
         nu = -np.linalg.solve(J.T @ J + np.eye(J.shape[1]), J.T @ z[train])
-        return z[evaluate] + self.Jn[evaluate] @ nu
+        return z[evaluate] + Jn[evaluate] @ nu
 
     def rows(self, camp: Campaign) -> np.ndarray:
         mT = np.isin(self.c.temperatures.test_id, list(camp.test_ids))
         mD = np.isin(self.c.displacement.test_id, list(camp.test_ids))
         return np.concatenate([np.nonzero(mT)[0], self.nT + np.nonzero(mD)[0]])
 
-    def whitener(self, idx: np.ndarray):
-        L = cholesky(self.Sigma[np.ix_(idx, idx)], lower=True)
+    def whitener(self, idx: np.ndarray, Jn: np.ndarray | None = None):
+        S = self.Sigma[np.ix_(idx, idx)] if Jn is None else np.eye(len(idx)) + Jn[idx] @ Jn[idx].T
+        L = cholesky(S, lower=True)
         return lambda z: solve_triangular(L, z, lower=True)
 
     def predict(self, effects: dict, camp: Campaign | None = None) -> np.ndarray:
@@ -193,10 +203,10 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
     chi2_0 = float(np.sum(W(z0) ** 2))
     timings["setup"] = time.perf_counter() - t0
 
-    def fit_on(ids, camp=None, x0=None, scan=0):
+    def fit_on(ids, camp=None, x0=None, scan=0, Jn=None):
         ps = _params(ids)
         idx = all_idx if camp is None else P.rows(camp)
-        Wi = W if camp is None else P.whitener(idx)
+        Wi = W if (camp is None and Jn is None) else P.whitener(idx, Jn)
         y, sig = P.y[idx], P.sig[idx]
 
         def resid(x):
@@ -208,9 +218,14 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
 
     # ---- every effect alone
     singles: dict[str, tuple] = {}
+    Jfit: dict[str, np.ndarray] = {}
     t1 = time.perf_counter()
     for eid in effect_ids:
         ps, f = fit_on([eid], scan=13)
+        # the nuisance scatter depends on the state (more heat, more scatter): re-evaluate the
+        # model covariance at the fit and refit (the profiled chi2 of the linearised nuisances)
+        Jfit[eid] = P.nuisance_columns(_to_effects(ps, f.x))
+        ps, f = fit_on([eid], x0=f.x, Jn=Jfit[eid])
         singles[eid] = (ps, f)
         log.info("%s: chi2 %.1f -> %.1f (dBIC %.1f)", eid, chi2_0, f.chi2, chi2_0 - f.bic)
     timings["single_fits"] = time.perf_counter() - t1
@@ -225,17 +240,18 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         eff = _to_effects(ps, f.x)
         pe = P.predict(eff)
         ze = (pe - P.y) / P.sig
+        Je = Jfit[eid]
         c0 = P.calibrated(z0, all_idx, all_idx)
-        ce = P.calibrated(ze, all_idx, all_idx)
+        ce = P.calibrated(ze, all_idx, all_idx, Je)
         ho_before, ho_after = c0, ce
         if heldout and len(campaign.tests) > 1:
             hb, ha = [], []
             for t in campaign.test_ids:
                 rest = campaign.without(t)
-                _, fl = fit_on([eid], camp=rest, x0=f.x)
+                _, fl = fit_on([eid], camp=rest, x0=f.x, Jn=Je)
                 tr, ev = P.rows(rest), P.rows(campaign.subset([t]))
                 zl = (P.predict(_to_effects(ps, fl.x)) - P.y) / P.sig
-                ha.append(P.calibrated(zl, tr, ev))
+                ha.append(P.calibrated(zl, tr, ev, Je))
                 hb.append(P.calibrated(z0, tr, ev))
             ho_before, ho_after = np.concatenate(hb), np.concatenate(ha)
         sT, sU = P.sig[:nT], P.sig[nT:]
@@ -269,7 +285,7 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
             x0 = []
             for e in ids:
                 x0 += list(singles[e][1].x)
-            return fit_on(ids, x0=x0)[1]
+            return fit_on(ids, x0=x0, Jn=Jfit[ids[0]])[1]
 
         steps = forward_selection(fit_set, [top], significant, singles[top][1], threshold)
         for ids, f, gain in steps:
@@ -286,14 +302,19 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         for e in significant[1:]:
             fB = singles[e][1]
             close = fB.bic - fA.bic < CLOSE_BIC
-            ps, fj = fit_on([top, e], x0=list(fA.x) + list(fB.x))
+            ps, fj = fit_on([top, e], x0=list(fA.x) + list(fB.x), Jn=Jfit[top])
             kA = len(fA.x)
             rho = float(np.max(np.abs(fj.corr[:kA, kA:])))
             flat = bool(np.any(fj.std[:kA] > np.abs(fj.x[:kA] - np.array([p.off for _, p in ps[:kA]])))) and \
                 fj.bic > fA.bic - threshold
             if close or (rho > CORRELATED and fB.bic - fA.bic < threshold) or (flat and fB.bic - fA.bic < threshold):
                 twins.append((e, rho, close, flat))
-        if chi2_above_noise(final.chi2, n, final.k):
+        # the nuisance and discretisation scatter grow with the heat: judge the remaining residual
+        # with the model covariance re-evaluated at the fitted state
+        Jb = P.nuisance_columns(best_fx)
+        zb = (P.predict(best_fx) - P.y) / P.sig
+        chi2_after = float(zb @ np.linalg.solve(np.eye(n) + Jb @ Jb.T, zb))
+        if chi2_above_noise(chi2_after, n, final.k):
             verdict, best = "unexplained", []
         elif twins:
             verdict = "indistinguishable"

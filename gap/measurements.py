@@ -166,7 +166,19 @@ def _read_tests(folder: Path) -> tuple[TestPoint, ...]:
     except tomllib.TOMLDecodeError as exc:
         raise MeasurementError(TESTS_FILE, None, None, f"not valid TOML: {exc}") from exc
     # line of the n-th [[test]] header, for error messages
-    lines = [i for i, ln in enumerate(text.splitlines(), start=1) if ln.strip().startswith("[[test]]")]
+    all_lines = text.splitlines()
+    lines = [i for i, ln in enumerate(all_lines, start=1) if ln.strip().startswith("[[test]]")]
+
+    def key_line(block: int, key: str) -> int | None:
+        """Line of ``key = ...`` inside the block-th [[test]] table (its header line if absent)."""
+        if block >= len(lines):
+            return None
+        end = lines[block + 1] if block + 1 < len(lines) else len(all_lines) + 1
+        for i in range(lines[block], end):
+            if all_lines[i - 1].split("=", 1)[0].strip() == key:
+                return i
+        return lines[block]
+
     entries = data.get("test")
     if not isinstance(entries, list) or not entries:
         raise MeasurementError(TESTS_FILE, None, "test", "no [[test]] tables; at least one is required")
@@ -176,27 +188,27 @@ def _read_tests(folder: Path) -> tuple[TestPoint, ...]:
         ln = lines[i] if i < len(lines) else None
         for key in e:
             if key not in allowed:
-                raise MeasurementError(TESTS_FILE, ln, key, f"unknown key; allowed {sorted(allowed)}")
+                raise MeasurementError(TESTS_FILE, key_line(i, key), key, f"unknown key; allowed {sorted(allowed)}")
         for key in ("id", "kind", "ambient_C", "rpm"):
             if key not in e:
                 raise MeasurementError(TESTS_FILE, ln, key, "missing; id, kind, ambient_C and rpm are required")
         tid = e["id"]
         if not isinstance(tid, str) or not tid.strip():
-            raise MeasurementError(TESTS_FILE, ln, "id", f"{tid!r}: a non-empty string is required")
+            raise MeasurementError(TESTS_FILE, key_line(i, "id"), "id", f"{tid!r}: a non-empty string is required")
         if tid in seen:
-            raise MeasurementError(TESTS_FILE, ln, "id", f"duplicate test id {tid!r} (first at line {seen[tid]})")
+            raise MeasurementError(TESTS_FILE, key_line(i, "id"), "id", f"duplicate test id {tid!r} (first at line {seen[tid]})")
         seen[tid] = ln
         if e["kind"] not in KINDS:
-            raise MeasurementError(TESTS_FILE, ln, "kind", f"{e['kind']!r}; allowed {KINDS}")
+            raise MeasurementError(TESTS_FILE, key_line(i, "kind"), "kind", f"{e['kind']!r}; allowed {KINDS}")
         vals = {}
         for key, lo in (("ambient_C", None), ("rpm", 0.0), ("heat_pad_W", 0.0), ("nut_position_mm", None)):
             if key not in e:
                 continue
             v = e[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise MeasurementError(TESTS_FILE, ln, key, f"{v!r} is not a finite number")
+                raise MeasurementError(TESTS_FILE, key_line(i, key), key, f"{v!r} is not a finite number")
             if lo is not None and v < lo:
-                raise MeasurementError(TESTS_FILE, ln, key, f"{v} is negative; must be >= {lo}")
+                raise MeasurementError(TESTS_FILE, key_line(i, key), key, f"{v} is negative; must be >= {lo}")
             vals[key] = float(v)
         tests.append(
             TestPoint(

@@ -1,0 +1,88 @@
+"""A small blind check: hidden effects through synth and diagnose, a perturbed spec, the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import spec as spec_mod
+from gap.blindtest import judge
+from gap.diagnose import diagnose
+from gap.measurements import load_campaign
+from gap.synth import synthesize, write_synth
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = ROOT / "examples" / "reference_bench.toml"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return spec_mod.load(SPEC)
+
+
+@pytest.mark.parametrize(
+    "effects, seed",
+    [
+        ({"convection": {"factor": 1.4}}, 11),
+        ({"table_heat": {"power_W": 5.0}}, 12),
+        ({"sensor_offset": {"offset_um": 0.8}}, 13),
+        ({"radial_expansion": {"factor": 1.2}}, 14),
+        (None, 15),
+    ],
+)
+def test_hidden_effect_is_found(bench, tmp_path, effects, seed):
+    write_synth(tmp_path / "m", synthesize(bench, effects, seed=seed))
+    d = diagnose(bench, load_campaign(tmp_path / "m", bench), heldout=False)
+    truth = next(iter(effects)) if effects else "none"
+    assert judge(truth, d.verdict, d.best), (d.verdict, d.best, [(r.effect, r.delta_bic) for r in d.ranking[:3]])
+    if effects:
+        (eid, params), = effects.items()
+        row = next(r for r in d.ranking if r.effect == eid)
+        for name, value in params.items():
+            # recovered within 4 std or 5 % (nuisance scatter and the coarser diagnosis model)
+            assert abs(row.params[name] - value) < max(4 * row.param_std[name], 0.05 * abs(value))
+        assert row.rms_after < 0.5 * row.rms_before
+    else:
+        assert d.ranking[0].delta_bic < 6
+
+
+def test_perturbed_spec_is_not_explained(bench, tmp_path):
+    """A nut 1 that is 10 mm longer than the spec says: no catalogued effect explains the data."""
+    write_synth(tmp_path / "m", synthesize(bench, None, seed=21, perturb={"nut1.length_mm": 94.0}))
+    d = diagnose(bench, load_campaign(tmp_path / "m", bench), heldout=False)
+    assert d.verdict == "unexplained" and d.best == []
+    assert d.chi2_after > d.noise_level["chi2_noise_limit"]
+
+
+def test_cli_synth_then_diagnose(tmp_path, capsys):
+    from pipeline.cli import main
+
+    meas, truth, out = tmp_path / "meas", tmp_path / "truth.json", tmp_path / "report"
+    assert main(["synth", str(SPEC), "--effect", "ambient_offset=1.5", "--seed", "3", "--out", str(meas),
+                 "--truth", str(truth)]) == 0
+    assert json.loads(truth.read_text())["effects"] == {"ambient_offset": {"offset_K": 1.5}}
+    for f in meas.iterdir():  # the folder carries no trace of the effect
+        assert "ambient_offset" not in f.read_text()
+    assert main(["diagnose", str(SPEC), "--measured", str(meas), "--out", str(out)]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["verdict"] == "effect" and rep["best"] == ["ambient_offset"]
+    row = rep["ranking"][0]
+    assert set(row) >= {"effect", "params", "param_std", "delta_bic", "rms_before", "rms_after",
+                        "heldout_rms_before", "heldout_rms_after"}
+    assert row["params"]["offset_K"] == pytest.approx(1.5, abs=0.1)
+    assert row["heldout_rms_after"] < 0.4 * row["heldout_rms_before"]
+    w = rep["where"]
+    assert set(w["stage_share"]) >= {"thermal", "structural"}
+    assert w["stage_share"]["thermal"] + w["stage_share"]["structural"] == pytest.approx(1.0)
+    assert set(w["sensors"][0]) >= {"test_id", "sensor", "residual_K", "z"}
+    assert set(w["load_steps"][0]) >= {"test_id", "force_N", "residual_um", "z"}
+    assert set(w["decomposition"][0]) >= {"test_id", "offset_um", "slope_um_per_kN", "curvature"}
+    text = (out / "report.md").read_text()
+    assert text.index("**Where.**") < text.index("**Which.**") < text.index("**How far.**") < text.index("| effect |")
+    for png in ("residuals_along_axis.png", "load_displacement.png", "effect_ranking.png"):
+        assert (out / png).stat().st_size > 1000
+    assert main(["synth", str(SPEC), "--effect", "convection=99", "--out", str(tmp_path / "x")]) == 2
+    assert main(["synth", str(SPEC), "--perturb", "nut1.length_mm=-3", "--out", str(tmp_path / "y")]) == 2
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
