@@ -8,7 +8,8 @@ Steps (all inside one gmsh session):
    sharing faces, hence nodes.  Nut and screw never touch (radial gap), so they stay apart.
 3. Roles from :class:`cad.RoleRules` applied to each surface's geometry; the nut bores are made
    periodic copies of the screw faces below them (radial scaling), so they match node for node.
-4. A box size field (``nut_size_mm`` around the nut pair, ``size_mm`` elsewhere); 3D mesh.
+4. A box size field (``nut_size_mm`` around the nut pair, ``size_mm`` elsewhere), capped on the
+   circles of thin ring faces so their boundary stays recoverable; 3D mesh (HXT, one thread).
 5. Pairs the spec joins by a conductance get their shared nodes duplicated (conformal, so matching).
 """
 
@@ -195,7 +196,7 @@ def _split_conductance_pairs(raw: g.RawMesh, rules: RoleRules):
     return points, tets, facets, interfaces
 
 
-def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = None) -> TetMesh:
+def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = None, assembly=None) -> TetMesh:
     """P1 tetrahedral mesh of the assembly of ``spec``.
 
     Parameters
@@ -205,6 +206,8 @@ def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = No
         global element size [mm] (default ``spec.mesh.size_mm``).
     nut_size_mm : float, optional
         element size over the nut pair and the screw under it [mm] (default ``spec.mesh.nut_size_mm``).
+    assembly : cadquery.Assembly, optional
+        ``cad.build_assembly(spec)`` if already built (it must be the assembly of this spec).
 
     Returns
     -------
@@ -223,7 +226,7 @@ def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = No
     nut_size = _size("nut_size_mm", nut_size_mm, spec.mesh.nut_size_mm)
     rules = RoleRules(spec)
     t0 = time.perf_counter()
-    assy = cad.build_assembly(spec)
+    assy = cad.build_assembly(spec) if assembly is None else assembly
     with tempfile.TemporaryDirectory(prefix="ballscrew_mesh_") as tmp, g.gmsh_session(threads=spec.mesh.threads):
         step = cad.export_step(assy, Path(tmp) / "assembly.step")
         part_vols = _fragment(_import_parts(step, spec.parts))
