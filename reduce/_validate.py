@@ -69,22 +69,28 @@ def validate_field(T_C, n_points: int) -> np.ndarray:
 def validate_nodes(nodes_x_m, part_names: tuple[str, ...]) -> dict[str, np.ndarray]:
     if not isinstance(nodes_x_m, Mapping) or not nodes_x_m:
         raise ReductionError(
-            f"nodes_x_m must be a non-empty mapping component name -> (n,) x positions [m]; got {type(nodes_x_m).__name__}"
+            "nodes_x_m must be a non-empty mapping component name -> (n,) x positions [m]; "
+            f"got {type(nodes_x_m).__name__} {nodes_x_m!r:.60}"
         )
     out: dict[str, np.ndarray] = {}
     for name, xs in nodes_x_m.items():
         if name not in part_names:
-            raise ReductionError(f"nodes_x_m names component {name!r}, which is not in part_names {list(part_names)}")
+            raise ReductionError(
+                f"nodes_x_m names component {name!r}, which is not in part_names {list(part_names)}"
+            )
         x = np.asarray(xs)
         if x.ndim != 1 or x.size == 0 or not np.issubdtype(x.dtype, np.number):
-            raise ReductionError(f"nodes_x_m[{name!r}] must be a non-empty 1-D numeric array [m]; got {_describe(x)}")
+            raise ReductionError(
+                f"nodes_x_m[{name!r}] must be a non-empty 1-D numeric array [m]; got {_describe(x)}"
+            )
         x = np.array(x, dtype=np.float64)
         if not np.all(np.isfinite(x)):
             raise ReductionError(f"nodes_x_m[{name!r}] must be finite; got {x[~np.isfinite(x)][:3].tolist()}")
         if x.size > 1 and not np.all(np.diff(x) > 0):
             i = int(np.flatnonzero(np.diff(x) <= 0)[0])
             raise ReductionError(
-                f"nodes_x_m[{name!r}] must be strictly increasing; x[{i}] = {float(x[i])!r} m, x[{i + 1}] = {float(x[i + 1])!r} m"
+                f"nodes_x_m[{name!r}] must be strictly increasing; "
+                f"x[{i}] = {float(x[i])!r} m, x[{i + 1}] = {float(x[i + 1])!r} m"
             )
         out[name] = x
     return out

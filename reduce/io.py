@@ -16,8 +16,14 @@ log = logging.getLogger(__name__)
 
 #: CSV columns (an interface: add, never rename) and the factor from the SI field to the column
 CSV_COLUMNS = ("component", "node", "x_mm", "T_mean_C", "area_mm2", "T_min_C", "T_max_C", "T_std_K")
-_SCALE = {"x_mm": ("x_m", 1e3), "T_mean_C": ("T_mean_C", 1.0), "area_mm2": ("area_m2", 1e6),
-          "T_min_C": ("T_min_C", 1.0), "T_max_C": ("T_max_C", 1.0), "T_std_K": ("T_std_K", 1.0)}
+_SCALE = {
+    "x_mm": ("x_m", 1e3),
+    "T_mean_C": ("T_mean_C", 1.0),
+    "area_mm2": ("area_m2", 1e6),
+    "T_min_C": ("T_min_C", 1.0),
+    "T_max_C": ("T_max_C", 1.0),
+    "T_std_K": ("T_std_K", 1.0),
+}
 
 
 def write_csv(res: ReducedTemperatures, path) -> None:
@@ -33,7 +39,8 @@ def write_csv(res: ReducedTemperatures, path) -> None:
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
         for i in range(len(res)):
-            w.writerow([res.components[res.component_index[i]], int(res.node[i])] + [repr(float(cols[c][i])) for c in CSV_COLUMNS[2:]])
+            name, node = res.components[res.component_index[i]], int(res.node[i])
+            w.writerow([name, node] + [repr(float(cols[c][i])) for c in CSV_COLUMNS[2:]])
     log.info("wrote %d rows to %s", len(res), path)
 
 
@@ -99,7 +106,10 @@ def read_csv(path) -> ReducedTemperatures:
     for k, name in enumerate(names):
         rows_k = comp_a == k
         if not np.array_equal(node_a[rows_k], np.arange(rows_k.sum())):
-            raise ReductionError(f"{path}: nodes of component {name!r} must run 0..{rows_k.sum() - 1} in file order; got {node_a[rows_k].tolist()[:10]}")
+            raise ReductionError(
+                f"{path}: nodes of component {name!r} must run 0..{rows_k.sum() - 1} in file order; "
+                f"got {node_a[rows_k].tolist()[:10]}"
+            )
         if np.any(np.diff(fields["x_m"][rows_k]) <= 0):
             raise ReductionError(f"{path}: x_mm of component {name!r} must be strictly increasing with node")
     return ReducedTemperatures(tuple(names), comp_a, node_a, **fields)
@@ -113,7 +123,9 @@ def write_vtu(res: ReducedTemperatures, path) -> None:
     component with one node gets a vertex cell.
 
     Point data: ``T_mean_C``, ``area_mm2``, ``T_std_K``, ``T_min_C``, ``T_max_C``, ``x_mm``,
-    ``node``.  Cell data: ``component`` (index into ``res.components``, in that order).
+    ``node``.  Cell data: ``component`` (index into ``res.components``); field data: one
+    integer array per component name holding its index (the convention of ``temperature.vtu``;
+    numeric, so that meshio reads the file too).
 
     Parameters
     ----------
@@ -121,33 +133,33 @@ def write_vtu(res: ReducedTemperatures, path) -> None:
     path : str or Path
         ending in ``.vtu``.
     """
-    import meshio
+    import pyvista as pv
 
     if Path(path).suffix != ".vtu":
         raise ReductionError(f"beam file path must end in .vtu; got {str(path)!r}")
-    pts = np.column_stack([res.x_m, np.zeros(len(res)), np.zeros(len(res))])
-    lines, vertices, line_comp, vert_comp = [], [], [], []
-    starts = np.flatnonzero(np.r_[True, np.diff(res.component_index) != 0])
-    ends = np.r_[starts[1:], len(res)]
-    for s, e in zip(starts, ends):
-        k = int(res.component_index[s])
-        if e - s == 1:
-            vertices.append([[s]])
-            vert_comp.append([k])
-        else:
-            idx = np.arange(s, e)
-            lines.append(np.column_stack([idx[:-1], idx[1:]]))
-            line_comp.append(np.full(e - s - 1, k))
-    cells, comp = [], []
-    if lines:
-        cells.append(("line", np.concatenate(lines)))
-        comp.append(np.concatenate(line_comp).astype(np.int32))
-    if vertices:
-        cells.append(("vertex", np.concatenate(vertices)))
-        comp.append(np.concatenate(vert_comp).astype(np.int32))
-    point_data = {
-        "T_mean_C": res.T_mean_C, "area_mm2": res.area_m2 * 1e6, "T_std_K": res.T_std_K,
-        "T_min_C": res.T_min_C, "T_max_C": res.T_max_C, "x_mm": res.x_m * 1e3, "node": res.node.astype(np.int32),
-    }
-    meshio.Mesh(pts, cells, point_data=point_data, cell_data={"component": comp}).write(path, file_format="vtu")
-    log.info("wrote beam of %d components, %d nodes to %s", len(res.components), len(res), path)
+    n = len(res)
+    pts = np.column_stack([res.x_m, np.zeros(n), np.zeros(n)])
+    same = res.component_index[1:] == res.component_index[:-1]
+    first = np.r_[True, ~same]
+    last = np.r_[~same, True]
+    alone = np.flatnonzero(first & last)
+    seg = np.flatnonzero(same)  # a line from row i to row i + 1 inside one component
+    cells = np.concatenate([np.column_stack([np.full(seg.size, 2), seg, seg + 1]).ravel(),
+                            np.column_stack([np.ones(alone.size, int), alone]).ravel()])
+    types = np.r_[np.full(seg.size, pv.CellType.LINE), np.full(alone.size, pv.CellType.VERTEX)].astype(np.uint8)
+    grid = pv.UnstructuredGrid(cells.astype(np.int64), types, pts)
+    for name, values in (
+        ("T_mean_C", res.T_mean_C),
+        ("area_mm2", res.area_m2 * 1e6),
+        ("T_std_K", res.T_std_K),
+        ("T_min_C", res.T_min_C),
+        ("T_max_C", res.T_max_C),
+        ("x_mm", res.x_m * 1e3),
+        ("node", res.node.astype(np.int32)),
+    ):
+        grid.point_data[name] = np.asarray(values)
+    grid.cell_data["component"] = res.component_index[np.r_[seg, alone]].astype(np.int32)
+    for k, name in enumerate(res.components):
+        grid.field_data[name] = np.array([k], dtype=np.int32)
+    grid.save(str(path))
+    log.info("wrote beam of %d components, %d nodes to %s", len(res.components), n, path)

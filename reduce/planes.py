@@ -94,6 +94,10 @@ class PlaneCuts:
     n_points: int
     snap_tol_m: float
 
+    def __post_init__(self) -> None:
+        for name in ("row_offsets", "x_m", "area_m2", "pair_row", "node_a", "node_b", "t", "tri_area_m2"):
+            getattr(self, name).setflags(write=False)
+
     @property
     def n_cuts(self) -> int:
         """Number of (tetrahedron, plane) cuts with area, shared faces counted once."""
@@ -237,7 +241,8 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     d = X[tv] - x_all[pair_row, None]
     # side of each vertex: 0 below, 1 on (within tol), 2 above
     side = (d >= -tol).view(np.int8) + (d > tol).view(np.int8)
-    code = side[:, 0] + 3 * side[:, 1] + 9 * side[:, 2] + 27 * side[:, 3]  # cut_table.PATTERN_WEIGHTS; int8, <= 80
+    # the pattern code of cut_table (weights 1, 3, 9, 27); at most 80, so int8 holds it
+    code = side[:, 0] + 3 * side[:, 1] + 9 * side[:, 2] + 27 * side[:, 3]
     kind = KIND[code]
     keep = kind != NONE
     face = np.flatnonzero(kind == FACE)
@@ -297,7 +302,9 @@ def _tri_area(y: np.ndarray, z: np.ndarray, i: int, j: int) -> np.ndarray:
     return 0.5 * np.abs((y[:, i] - y[:, 0]) * (z[:, j] - z[:, 0]) - (z[:, i] - z[:, 0]) * (y[:, j] - y[:, 0]))
 
 
-def reduce_field(points_m, tets, T_C, tet_part, part_names, nodes_x_m, snap_tol_m: float | None = None) -> ReducedTemperatures:
+def reduce_field(
+    points_m, tets, T_C, tet_part, part_names, nodes_x_m, snap_tol_m: float | None = None
+) -> ReducedTemperatures:
     """Reduce a nodal temperature field onto the beam nodes of each component.
 
     For every component and each of its nodes x_i, the component's tetrahedra are cut by the plane

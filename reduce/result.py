@@ -92,7 +92,8 @@ class ReducedTemperatures:
             object.__setattr__(self, name, _frozen(getattr(self, name), np.float64))
         for name in ("component_index", "node") + STAT_FIELDS:
             if getattr(self, name).shape != n or len(n) != 1:
-                raise ReductionError(f"ReducedTemperatures.{name} must have shape {n} like x_m; got {getattr(self, name).shape}")
+                got = getattr(self, name).shape
+                raise ReductionError(f"ReducedTemperatures.{name} must have shape {n} like x_m; got {got}")
 
     def __len__(self) -> int:
         return int(self.x_m.size)

@@ -51,10 +51,12 @@ def test_vtu_opens_in_meshio_and_pyvista(reduced, tmp_path):
     blocks = {c.type: c.data for c in m.cells}
     np.testing.assert_array_equal(blocks["line"], [[0, 1], [1, 2]])
     np.testing.assert_array_equal(blocks["vertex"], [[3]])
+    assert {k: int(v[0]) for k, v in m.field_data.items()} == {"screw": 0, "nut1": 1}
     grid = pv.read(path)
     assert grid.n_points == 4 and grid.n_cells == 3
     np.testing.assert_array_equal(np.sort(grid.cell_data["component"]), [0, 0, 1])
     np.testing.assert_allclose(grid.point_data["T_std_K"], reduced.T_std_K)
+    assert {k: int(grid.field_data[k][0]) for k in grid.field_data} == {"screw": 0, "nut1": 1}
 
 
 def test_vtu_path_must_end_in_vtu(reduced, tmp_path):
