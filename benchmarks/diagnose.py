@@ -1,0 +1,50 @@
+"""Benchmark: one `diagnose` of a four-test campaign with all ten effects (target: under 5 min).
+
+Synthesises the issue's campaign on the reference bench (static, two speeds, heat pad; noise
+0.05 K / 0.02 um; nuisances jittered; fine truth model) with one hidden effect, then diagnoses it
+with every catalogued effect, the forward selection and the leave-one-test-out check, and prints
+the wall time per phase, the thermal solves and the verdict.
+
+Run: .venv/bin/python benchmarks/diagnose.py [EFFECT=VALUE]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import spec as spec_mod  # noqa: E402
+from gap.diagnose import diagnose  # noqa: E402
+from gap.effects import EFFECT_IDS, parse_assignment  # noqa: E402
+from gap.synth import synthesize  # noqa: E402
+
+
+def main(argv):
+    s = spec_mod.load(ROOT / "examples" / "reference_bench.toml")
+    eid, params = parse_assignment(argv[0] if argv else "contact_conductance=0.5")
+    t0 = time.perf_counter()
+    camp = synthesize(s, {eid: params}, seed=42).campaign
+    t_synth = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    d = diagnose(s, camp, effect_ids=EFFECT_IDS, heldout=True)
+    wall = time.perf_counter() - t0
+    print(f"campaign: {len(camp.tests)} tests, {len(camp.temperatures)} temperatures, {len(camp.displacement)} load steps")
+    print(f"hidden effect: {eid} {params}")
+    print(f"synth: {t_synth:.2f} s")
+    print(f"diagnose (10 effects, selection, leave-one-test-out): {wall:.1f} s wall (target < 300 s)")
+    for k, v in d.timings_s.items():
+        print(f"  {k:<16} {v:.2f}" if isinstance(v, float) else f"  {k:<16} {v}")
+    print(f"verdict: {d.verdict} {d.best}")
+    print(f"{'effect':<20}{'delta_BIC':>12}{'rms':>14}{'held-out rms':>16}")
+    for r in d.ranking:
+        print(f"{r.effect:<20}{r.delta_bic:12.1f}{r.rms_before:7.2f}->{r.rms_after:5.2f}"
+              f"{r.heldout_rms_before:9.2f}->{r.heldout_rms_after:5.2f}")
+    return 0 if wall < 300 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
