@@ -206,6 +206,9 @@ def solve(
         elif p == "table":
             t = spec.table
             perim = np.full(len(x) - 1, 2e-3 * (t.width_mm + t.top_z_mm - t.bottom_z_mm))
+        elif p == "spacer":
+            # the spacer's bore faces the air gap around the screw as well
+            perim = math.pi * (D_out[p] + 1e-3 * spec.spacer.bore_diameter_mm)
         else:
             perim = math.pi * D_out[p]
         faces.append(Face(f"{p}_air", p, "lateral", h, perimeter_m=perim, emissivity=eps(p)))
@@ -219,10 +222,22 @@ def solve(
         elif p == "spacer":
             abut |= {0, len(x) - 1}
         ends = {0: A[0], len(x) - 1: A[-1]}
+        if p == "table":
+            # the nut 1 flange covers part of the table's end face where they touch
+            n1 = spec.nut1
+            if n1.has_flange:
+                ring = _annulus(1e-3 * n1.outer_diameter_mm, 1e-3 * n1.flange_diameter_mm)
+                fl = n1.x_start_mm + n1.flange_length_mm if n1.flange_at == "start" else n1.x_end_mm - n1.flange_length_mm
+                for node in (0, len(x) - 1):
+                    if abs(x[node] - 1e-3 * fl) < 1e-9:
+                        ends[node] = max(ends[node] - ring, 0.0)
         for node, area in ends.items():
             if node not in abut:
                 faces.append(Face(f"{p}_air", p, "point", h, node=node, area_m2=float(area), emissivity=eps(p)))
         steps = np.flatnonzero(np.abs(np.diff(A)) > 1e-12)
+        if p == "nut1" and spec.table is not None:
+            # the flange's back face rests against the table's end face (bonded there)
+            steps = [e for e in steps if abs(x[e + 1] - rng["table"][0]) > 1e-9 and abs(x[e + 1] - rng["table"][1]) > 1e-9]
         for e in steps:
             faces.append(Face(f"{p}_air", p, "point", h, node=int(e + 1), area_m2=float(abs(A[e + 1] - A[e])), emissivity=eps(p)))
 
