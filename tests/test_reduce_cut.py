@@ -263,3 +263,10 @@ def test_component_without_tets_is_an_error():
     points, tets, part, names = _two_boxes()
     with pytest.raises(ReductionError, match="'table' has no tetrahedra"):
         reduce_field(points, tets, np.zeros(len(points)), part, names + ("table",), {"table": [0.1]})
+
+
+def test_cuts_reject_a_field_of_another_mesh():
+    points, tets, part, names = _two_boxes()
+    cuts = cut_planes(points, tets, part, names, {"nut1": [0.05]})
+    with pytest.raises(ReductionError, match=rf"T_C.*\({len(points)},\)"):
+        cuts.reduce(np.zeros(len(points) + 1))
