@@ -63,6 +63,15 @@ def _role_parts(m, role):
     return (max((p for p in m.part_names if role.startswith(p + "_")), key=len),)
 
 
+def _assert_roles_cover_boundaries(m):
+    for k, part in enumerate(m.part_names):
+        covered = set()
+        for role, f in m.facets.items():
+            if part in _role_parts(m, role):
+                covered |= {tuple(r) for r in np.sort(f, axis=1)}
+        assert covered == _part_boundary(m, k), part
+
+
 @pytest.mark.parametrize("which", ["ref", "cond", "small"])
 def test_every_part_and_role_present(which, request):
     s, m = request.getfixturevalue(which)
@@ -78,12 +87,7 @@ def test_every_part_and_role_present(which, request):
 def test_roles_cover_each_part_boundary_exactly(which, request):
     """Every boundary facet of every part carries a role, and every role facet bounds its part."""
     _, m = request.getfixturevalue(which)
-    for k, part in enumerate(m.part_names):
-        covered = set()
-        for role, f in m.facets.items():
-            if part in _role_parts(m, role):
-                covered |= {tuple(r) for r in np.sort(f, axis=1)}
-        assert covered == _part_boundary(m, k), part
+    _assert_roles_cover_boundaries(m)
 
 
 @pytest.mark.parametrize("which", ["ref", "small"])
@@ -227,3 +231,30 @@ def test_part_without_elements_is_a_meshing_error():
 def test_bad_sizes_name_the_argument(kw):
     with pytest.raises(ValueError, match=next(iter(kw))):
         mesh_spec(spec.load(SMALL), **kw)
+
+
+def _variant(name):
+    import dataclasses
+
+    s = spec.load(REF)
+    if name == "nuts_touching":
+        return s.replace(spacer=None, nut2=dataclasses.replace(s.nut2, x_start_mm=s.nut1.x_end_mm))
+    if name == "flange_at_end":
+        return s.replace(nut1=dataclasses.replace(s.nut1, flange_at="end"), table=dataclasses.replace(s.table, x_start_mm=420.0))
+    if name == "no_journals":
+        return s.replace(screw=dataclasses.replace(s.screw, bearing_seat_diameter_mm=None), bearing_fixed=None, bearing_floating=None)
+    raise KeyError(name)
+
+
+@pytest.mark.parametrize("name", ["nuts_touching", "flange_at_end", "no_journals"])
+def test_geometry_variants(name):
+    s = _variant(name)
+    m = mesh_spec(s, size_mm=14.0, nut_size_mm=6.0)
+    assert m.part_names == s.parts
+    assert set(cad.RoleRules(s).expected) <= set(m.facets)
+    _assert_roles_cover_boundaries(m)
+    for i in m.interfaces[:2]:
+        nut = i.outer_role.removesuffix("_bore")
+        _check_interface(m, i, getattr(s, nut).bore_diameter_mm / s.screw.outer_diameter_mm)
+    if name == "nuts_touching":
+        assert "nut1__nut2" in m.facets
