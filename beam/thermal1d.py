@@ -260,6 +260,16 @@ def solve(
         if th.nut_table_conductance_W_per_m2K is not None:
             R += 1.0 / (th.nut_table_conductance_W_per_m2K * 2.0 * math.pi * r_o)
         links.append(Link("table", "nut1", rng["table"][0], rng["table"][1], G_per_m=1.0 / R))
+        if nut.has_flange:
+            # the flange's back face bonded to the table's end face: axial conduction through half
+            # the flange over the contact ring (an approximation of this module)
+            x_fl = 1e-3 * (nut.x_start_mm + nut.flange_length_mm if nut.flange_at == "start" else nut.x_end_mm - nut.flange_length_mm)
+            if min(abs(x_fl - rng["table"][0]), abs(x_fl - rng["table"][1])) < 1e-9:
+                ring = _annulus(1e-3 * nut.outer_diameter_mm, 1e-3 * nut.flange_diameter_mm)
+                R_ax = 0.5e-3 * nut.flange_length_mm / (k["nut1"] * ring)
+                if th.nut_table_conductance_W_per_m2K is not None:
+                    R_ax += 1.0 / (th.nut_table_conductance_W_per_m2K * ring)
+                links.append(Link("table", "nut1", x_fl, G_point=1.0 / R_ax))
     if spec.spacer is not None:
         pairs = (("nut1", rng["spacer"][0]), ("nut2", rng["spacer"][1]))
         for n, x0 in pairs:
