@@ -77,3 +77,16 @@ def test_help_lists_every_option_with_default():
             if action.option_strings and action.dest != "help":
                 assert action.option_strings[-1] in text, (name, action.dest)
                 assert "default" in (action.help or "") or "(default:" in text, (name, action.dest)
+
+
+def test_cad_command_writes_step_and_lists_volumes(tmp_path, capsys):
+    out = tmp_path / "x"
+    assert main(["cad", str(REF), "--out", str(out)]) == 0
+    assert (out / "assembly.step").stat().st_size > 10_000
+    text = capsys.readouterr().out
+    rows = {line.split()[0]: float(line.split()[1]) for line in text.splitlines()[2:]}
+    assert set(rows) == {"screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating"}
+    # nut2: plain ring, pi/4 (D^2 - d^2) L with D = 63, d = 40.6, L = 68 mm
+    import math
+
+    assert rows["nut2"] == pytest.approx(math.pi / 4 * (63.0**2 - 40.6**2) * 68.0, rel=1e-6)
