@@ -17,7 +17,6 @@ numbers.
 from __future__ import annotations
 
 import logging
-import math
 
 import numpy as np
 import scipy.sparse as sp
