@@ -34,7 +34,7 @@ def mesh_cylinder(h_m: float):
     gmsh.initialize()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 2)
+        gmsh.option.setNumber("General.NumThreads", 1)  # reproducible mesh
         gmsh.option.setNumber("Mesh.RandomSeed", 1)
         gmsh.model.add("bench")
         gmsh.model.occ.addCylinder(0, 0, 0, L_M, 0, 0, R_M)
