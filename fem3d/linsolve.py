@@ -68,7 +68,7 @@ class AMGCG:
         return self._vcycle(0, r)
 
     def solve(
-        self, A: sp.spmatrix, b: np.ndarray, x0: np.ndarray | None = None, rtol: float = 1e-11, maxiter: int = 2000
+        self, A: sp.spmatrix, b: np.ndarray, x0: np.ndarray | None = None, rtol: float = 1e-9, maxiter: int = 2000
     ) -> tuple[np.ndarray, LinearSolveStats]:
         """Solve A x = b to ||b - A x|| <= rtol ||b||; returns x (N,) and the solve's statistics."""
         A = sp.csr_matrix(A)

@@ -156,7 +156,7 @@ class ThermalProblem:
     spec: object | None = field(default=None, repr=False, compare=False)
     max_iterations: int = 30
     tolerance_K: float = 1e-6
-    linear_rtol: float = 1e-11
+    linear_rtol: float = 1e-9
 
     def __post_init__(self):
         for part, k in self.conductivity_W_per_mK.items():

@@ -198,3 +198,25 @@ def test_unknown_source_name_raises(linear):
     ur = linear[2]
     with pytest.raises(ValueError, match="nut3"):
         ur.field({"nut3_raceway": 1.0})
+
+
+def test_every_conductance_pair_conserves_heat(bench):
+    """Nut-table, spacer-nut and bearing-screw conductances (coarse mesh): each pair is a contact
+    of the problem, and the heat balance still closes to solver precision."""
+    th = dataclasses.replace(
+        bench.thermal,
+        nut_table_conductance_W_per_m2K=2000.0,
+        spacer_nut_conductance_W_per_m2K=1500.0,
+        bearing_screw_conductance_W_per_m2K=800.0,
+    )
+    op = dataclasses.replace(bench.operation, bearing_heat_fixed_W=2.0, heat_pad_W=5.0)
+    spec = bench.replace(thermal=th, operation=op)
+    mesh = mesh_spec(spec, size_mm=14.0, nut_size_mm=6.0)
+    prob = problem_from_spec(spec, mesh)
+    assert {c.kind for c in prob.contacts} == {"nut_screw", "nut_table", "spacer_nut", "bearing_screw"}
+    res = solve(mesh, prob)
+    assert res.converged
+    hb = res.heat_balance
+    assert hb["sources_W"]["bearing_fixed"] == 2.0 and hb["sources_W"]["heat_pad"] == 5.0
+    assert abs(hb["relative_mismatch"]) < 1e-9
+    assert len(hb["contacts_W"]) == len(mesh.interfaces) >= 6

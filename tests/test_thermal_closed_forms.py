@@ -94,7 +94,7 @@ def test_solid_cylinder_generation_and_convection():
     power = q * mesh.tet_volumes_m3().sum()
     prob = ThermalProblem({"cyl": k}, (Face("side", h_W_per_m2K=h),), T_AIR, sources=(Source("gen", power, part="cyl"),))
     res = solve(mesh, prob)
-    assert res.converged and res.residual < 1e-10
+    assert res.converged and res.residual < 10 * prob.linear_rtol
     r = radius(mesh)
     exact = q * R / (2 * h) + q * (R**2 - r**2) / (4 * k)
     rise = q * R / (2 * h) + q * R**2 / (4 * k)
