@@ -128,6 +128,8 @@ class BeamSystem:
         keep = cidx >= 0
         self.P = sp.csr_matrix((v[keep], (r[keep], cidx[keep])), shape=(self.n_balls, self.n))
         self.PT = self.P.T.tocsr()
+        self._tangent_pattern()
+        self._absK, self._absPT = abs(self.K_bar), abs(self.PT)
 
     # ------------------------------------------------------------------ helpers
     def _reduce_matrix(self, rows, cols, vals) -> sp.csr_matrix:
@@ -186,13 +188,48 @@ class BeamSystem:
     def roundoff_floor_N(self, q, f_load, Q) -> float:
         """Round-off floor of the residual's 1-norm: 64 eps times the summed term magnitudes."""
         c = self.contact.axial_factor
-        terms = abs(self.K_bar) @ np.abs(q) + np.abs(f_load) + abs(self.PT) @ (c * Q)
+        terms = self._absK @ np.abs(q) + np.abs(f_load) + self._absPT @ (c * Q)
         return float(64.0 * np.finfo(float).eps * terms.sum())
 
-    def tangent(self, kQ: np.ndarray) -> sp.csr_matrix:
-        """Tangent stiffness K + c^2 P^T diag(dQ/ddelta) P [N/m]."""
+    def _tangent_pattern(self) -> None:
+        """Fixed CSC pattern of K + P^T W P; the ball weights scatter into it through a map."""
+        n = self.n
+        ones = sp.csr_matrix((np.ones(self.n_balls), (np.arange(self.n_balls), np.arange(self.n_balls))))
+        pattern = (abs(self.K_bar) + abs(self.PT) @ ones @ abs(self.P)).tocsc()
+        pattern.sort_indices()
+        cols = np.repeat(np.arange(n), np.diff(pattern.indptr))
+        keys = cols.astype(np.int64) * n + pattern.indices
+
+        def pos(r, c):
+            return np.searchsorted(keys, c.astype(np.int64) * n + r)
+
+        Kc = self.K_bar.tocoo()
+        base = np.zeros(len(keys))
+        np.add.at(base, pos(Kc.row, Kc.col), Kc.data)
+        # ball b adds w_b (e_n - e_s)(e_n - e_s)^T: entries from the products of its P row
+        Pc = self.P.tocoo()
+        rows_b, cols_i, vals_i = Pc.row, Pc.col, Pc.data
+        order = np.argsort(rows_b, kind="stable")
+        rows_b, cols_i, vals_i = rows_b[order], cols_i[order], vals_i[order]
+        starts = np.searchsorted(rows_b, np.arange(self.n_balls))
+        ends = np.searchsorted(rows_b, np.arange(self.n_balls), side="right")
+        counts = ends - starts  # 1 or 2 unknowns per ball
+        bi, ii, jj, vv = [], [], [], []
+        for a in range(2):
+            for b in range(2):
+                ok = counts > max(a, b)
+                ia, ib = starts[ok] + a, starts[ok] + b
+                bi.append(np.flatnonzero(ok)), ii.append(cols_i[ia]), jj.append(cols_i[ib])
+                vv.append(vals_i[ia] * vals_i[ib])
+        bi, ii, jj, vv = (np.concatenate(z) for z in (bi, ii, jj, vv))
+        self._t_indices, self._t_indptr, self._t_base = pattern.indices, pattern.indptr, base
+        self._t_map = sp.csr_matrix((vv, (pos(ii, jj), bi)), shape=(len(keys), self.n_balls))
+
+    def tangent(self, kQ: np.ndarray) -> sp.csc_matrix:
+        """Tangent stiffness K + c^2 P^T diag(dQ/ddelta) P [N/m] on the fixed pattern."""
         c = self.contact.axial_factor
-        return (self.K_bar + self.PT @ sp.diags(c * c * kQ) @ self.P).tocsc()
+        data = self._t_base + self._t_map @ (c * c * kQ)
+        return sp.csc_matrix((data, self._t_indices, self._t_indptr), shape=(self.n, self.n))
 
     def axial_preload_N(self, Q: np.ndarray) -> dict[str, float]:
         """Axial ball force carried by each nut, sum of c Q_b [N]."""
