@@ -47,7 +47,7 @@ def cmd_diagnose(args) -> int:
     s = spec_mod.load(args.spec)
     camp = load_campaign(args.measured, s)
     effects = tuple(args.effects.split(",")) if args.effects else None
-    kw = {"dx_mm": args.dx_mm, "heldout": not args.no_heldout}
+    kw = {"dx_mm": args.dx_mm, "heldout": not args.no_heldout, "backend": args.backend}
     if effects:
         kw["effect_ids"] = effects
     d = diagnose(s, camp, **kw)
@@ -124,6 +124,8 @@ def add_subcommands(sub) -> None:
     d.add_argument("--dx-mm", type=float, default=10.0, help="thermal cell size of the diagnosis model [mm]")
     d.add_argument("--effects", help="comma-separated subset of the catalogue (default: all)")
     d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check")
+    d.add_argument("--backend", choices=("reduced", "1d", "3d"), default="reduced",
+                   help="forward model: reduced thermal-elastic network (fast), or the project's 1D/3D thermal + beam stages")
     d.add_argument("--no-plots", action="store_true")
     d.set_defaults(func=cmd_diagnose)
 

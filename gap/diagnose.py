@@ -26,6 +26,7 @@ from . import effects as fx
 from .forward import ForwardModel, measured_profiles
 from .measurements import Campaign
 from .nuisance import NUISANCE
+from .pipeline_backend import make_model
 from .stats import STRONG_EVIDENCE, FitResult, bic, chi2_above_noise, covariance, fit_bounded, forward_selection
 from .where import decomposition_rows, load_step_rows, sensor_rows, stage_share
 
@@ -106,8 +107,8 @@ class Diagnosis:
 class _Problem:
     """Data, whitening and parameter maps shared by every fit of one diagnosis."""
 
-    def __init__(self, fm: ForwardModel, campaign: Campaign, dx_mm: float):
-        self.fm, self.c = fm, campaign
+    def __init__(self, fm: ForwardModel, campaign: Campaign, dx_mm: float, backend: str = "reduced"):
+        self.fm, self.c, self.backend = fm, campaign, backend
         self.y = np.concatenate([campaign.temperatures.T_C, campaign.displacement.displacement_um])
         self.sig = np.concatenate([campaign.temperatures.std_C, campaign.displacement.std_um])
         self.nT = len(campaign.temperatures)
@@ -123,11 +124,13 @@ class _Problem:
         fm, campaign, dx_mm = self.fm, self.c, self.dx_mm
         p = self.predict(effects)
         cols = []
+        mesh = getattr(fm, "mesh", None)
         for name, (_, tol) in NUISANCE.items():
-            pk = ForwardModel(fm.base_spec, campaign, dx_mm=dx_mm, nuisance={name: tol}).predict(effects)
+            pk = make_model(self.backend, fm.base_spec, campaign, dx_mm, {name: tol}, mesh).predict(effects)
             cols.append((np.concatenate([pk.T_C, pk.displacement_um]) - p) / self.sig / np.sqrt(3.0))
-        ph = ForwardModel(fm.base_spec, campaign, dx_mm=0.5 * dx_mm).predict(effects)
-        cols.append((np.concatenate([ph.T_C, ph.displacement_um]) - p) / self.sig)
+        if self.backend == "reduced":
+            ph = ForwardModel(fm.base_spec, campaign, dx_mm=0.5 * dx_mm).predict(effects)
+            cols.append((np.concatenate([ph.T_C, ph.displacement_um]) - p) / self.sig)
         return np.column_stack(cols)
 
     def calibrated(self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray, Jn: np.ndarray | None = None) -> np.ndarray:
@@ -173,7 +176,8 @@ def _rms(z) -> float:
 
 
 def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_ids=fx.EFFECT_IDS,
-             threshold: float = STRONG_EVIDENCE, heldout: bool = True) -> Diagnosis:
+             threshold: float = STRONG_EVIDENCE, heldout: bool = True, backend: str = "reduced",
+             mesh=None, scan: int = 13) -> Diagnosis:
     """Diagnose the gap between ``spec``'s model and ``campaign``.
 
     Parameters
@@ -189,13 +193,20 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         Delta BIC an effect must reach to count (6: strong evidence).
     heldout : bool
         run the leave-one-test-out check for every effect.
+    backend : str
+        forward model: "reduced" (:class:`gap.forward.ForwardModel`, fast, the default), "1d" or
+        "3d" (:class:`gap.pipeline_backend.PipelineForwardModel`: the project's stages).
+    mesh : TetMesh, optional
+        a mesh of ``spec`` for the "3d" backend (default: a coarse one is made).
+    scan : int
+        grid points of the start scan of each single-effect fit.
     """
     t0 = time.perf_counter()
     timings = {}
     for e in effect_ids:
         fx.get(e)
-    fm = ForwardModel(spec, campaign, dx_mm=dx_mm)
-    P = _Problem(fm, campaign, dx_mm)
+    fm = make_model(backend, spec, campaign, dx_mm, None, mesh)
+    P = _Problem(fm, campaign, dx_mm, backend)
     all_idx = np.arange(len(P.y))
     W = P.whitener(all_idx)
     n = len(P.y)
@@ -221,7 +232,7 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
     Jfit: dict[str, np.ndarray] = {}
     t1 = time.perf_counter()
     for eid in effect_ids:
-        ps, f = fit_on([eid], scan=13)
+        ps, f = fit_on([eid], scan=scan)
         # the nuisance scatter depends on the state (more heat, more scatter): re-evaluate the
         # model covariance at the fit and refit (the profiled chi2 of the linearised nuisances)
         Jfit[eid] = P.nuisance_columns(_to_effects(ps, f.x))
@@ -346,6 +357,7 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
     timings["where"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
     timings["thermal_solves"] = fm.n_solves
+    timings["backend"] = backend
     noise = {"std_C_median": float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else None,
              "std_um_median": float(np.median(campaign.displacement.std_um)),
              "chi2_noise_limit": float(n + 3.0 * np.sqrt(2.0 * n))}

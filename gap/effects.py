@@ -76,7 +76,7 @@ CATALOGUE: dict[str, Effect] = {
         Effect(
             "table_heat",
             "thermal",
-            (Param("power_W", -20.0, 40.0, 0.0, 2.0),),
+            (Param("power_W", 0.0, 40.0, 0.0, 2.0),),
             "an unmodelled heat flow enters nut 1 through the table and the support structure",
         ),
         Effect(

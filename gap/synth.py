@@ -107,7 +107,7 @@ def friction_curve(spec, preload_factor: float = 1.0):
 
 def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict | None = None,
                noise_K: float = 0.05, noise_um: float = 0.02, dx_mm: float = SYNTH_DX_MM,
-               jitter: bool = True) -> SynthResult:
+               jitter: bool = True, backend: str = "reduced", tests=None) -> SynthResult:
     """A noisy campaign from the model with ``effects`` on (``{id: {param: value}}``).
 
     Parameters
@@ -116,9 +116,14 @@ def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict |
         spec field -> value (``{"nut1.length_mm": 94.0}``), for data the catalogue cannot explain.
     jitter : bool
         draw the nuisance parameters uniformly within their tolerances.
+    backend : str
+        truth model: "reduced" (cells of ``dx_mm``), "1d" (beam.thermal1d + beam.solve with half
+        the spec's beam element size) or "3d" (fem3d with half the spec's mesh sizes + beam).
+    tests : sequence of TestPoint, optional
+        the tests (default: :func:`default_tests`).
     """
     rng = np.random.default_rng(seed)
-    design = design_campaign(spec, noise_K=noise_K, noise_um=noise_um)
+    design = design_campaign(spec, tests=tests, noise_K=noise_K, noise_um=noise_um)
     true_spec = spec
     for path, value in (perturb or {}).items():
         true_spec = true_spec.with_value(path, value)
@@ -126,7 +131,14 @@ def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict |
     eff = effect_inputs(effects)
     rpm, torque = friction_curve(true_spec, eff.preload_factor)
     design = Campaign(design.tests, design.displacement, design.temperatures, rpm, torque)
-    truth_model = ForwardModel(true_spec, design, dx_mm=dx_mm, nuisance=nuis)
+    if backend == "reduced":
+        truth_model = ForwardModel(true_spec, design, dx_mm=dx_mm, nuisance=nuis)
+    else:
+        from .pipeline_backend import PipelineForwardModel
+
+        fine = true_spec.with_value("beam.element_size_mm", 0.5 * true_spec.beam.element_size_mm)
+        truth_model = PipelineForwardModel(fine, design, thermal=backend, nuisance=nuis,
+                                           size_mm=0.5 * 14.0, nut_size_mm=0.5 * 6.0)
     pred = truth_model.predict(eff)
     if not pred.converged:
         raise RuntimeError("synthetic truth: structural solve did not converge")
@@ -140,6 +152,7 @@ def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict |
         rpm, torque,
     )
     truth = {"effects": effects or {}, "seed": seed, "perturb": perturb or {}, "nuisance": nuis, "dx_mm": dx_mm,
+             "backend": backend,
              "noise_K": noise_K, "noise_um": noise_um}
     return SynthResult(camp, truth)
 

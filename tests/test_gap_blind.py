@@ -86,3 +86,15 @@ def test_cli_synth_then_diagnose(tmp_path, capsys):
     assert main(["synth", str(SPEC), "--effect", "convection=99", "--out", str(tmp_path / "x")]) == 2
     assert main(["synth", str(SPEC), "--perturb", "nut1.length_mm=-3", "--out", str(tmp_path / "y")]) == 2
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_pipeline_1d_backend_recovers_a_hidden_effect(bench):
+    """Truth and diagnosis both on beam.thermal1d + beam.solve (the truth on half the beam element
+    size, nuisances jittered): the hidden convection factor is found within its uncertainty."""
+    from gap.synth import default_tests
+
+    r = synthesize(bench, {"convection": {"factor": 1.3}}, seed=2, backend="1d", tests=default_tests(bench)[:2])
+    d = diagnose(bench, r.campaign, backend="1d", effect_ids=("sensor_offset", "convection"), heldout=False, scan=7)
+    assert d.verdict == "effect" and d.best == ["convection"]
+    row = d.ranking[0]
+    assert abs(row.params["factor"] - 1.3) < max(4 * row.param_std["factor"], 0.02)

@@ -133,3 +133,24 @@ def test_hotter_nut_pair_raises_preload(bench):
     p = fm.predict({"table_heat": {"power_W": 10.0}})
     F1, F2 = p.preload_N["static"]
     assert F1 > bench.preload.force_N and F2 > bench.preload.force_N
+
+
+def test_reduced_model_agrees_with_the_pipeline_stages(bench):
+    """Independent implementations: the diagnosis's reduced network and double nut against
+    beam.thermal1d + beam.solve at the nominal state.  The isothermal load-displacement curves agree
+    within 8 % (the reduced model is 4-7 % stiffer: rigid nut bodies, the beam's are elastic), the temperature rises within 20 %
+    and the thermal preload changes share their sign."""
+    from gap.pipeline_backend import PipelineForwardModel
+    from gap.synth import default_tests
+
+    c = design_campaign(bench, tests=default_tests(bench)[:2])
+    r = ForwardModel(bench, c).predict(None)
+    p = PipelineForwardModel(bench, c, thermal="1d").predict(None)
+    static = c.displacement.test_id == "static"
+    np.testing.assert_allclose(p.displacement_um[static][1:], r.displacement_um[static][1:], rtol=0.08)
+    hot = c.temperatures.test_id != "static"
+    amb = bench.operation.ambient_C
+    np.testing.assert_allclose(p.T_C[hot] - amb, r.T_C[hot] - amb, rtol=0.2)
+    Fp = bench.preload.force_N
+    tid = c.tests[1].id
+    assert np.sign(p.preload_N[tid][0] - Fp) == np.sign(r.preload_N[tid][0] - Fp)
