@@ -331,9 +331,26 @@ def test_csv_writers_columns_and_values(tmp_path, bench, bench_result):
 @pytest.mark.parametrize("example", ["reference_bench.toml", "ballscrew_32x5.toml"])
 def test_examples_solve(example):
     s = spec.load(EXAMPLES / example)
-    r = beam.solve(s)
-    assert r.converged
-    assert np.all(r.tangent_N_per_um > 0)
+    lay = beam.layout(s)
+    for temps in (None, beam.thermal1d.solve(s, lay).temperatures):
+        r = beam.solve(s, temps, lay)
+        assert r.converged
+        assert np.all(r.tangent_N_per_um > 0)
+        assert r.preload_N["nut1"]["after"] == pytest.approx(r.preload_N["nut2"]["after"], rel=1e-9)
+
+
+def test_step_halving_reaches_the_same_state(bench):
+    """A thermal load too large for one Newton solve of 3 iterations is halved; the elastic state
+    does not depend on the path, so it equals the state reached in one step with more iterations."""
+    lay = beam.layout(bench)
+    T = uniform_T(bench, lay, {"nut1": 40.0, "nut2": 25.0, "spacer": 30.0, "screw": 10.0})
+    one = bench.with_value("beam.thermal_increments", 1).with_value("loads.force_N", [0.0, -2000.0])
+    halved = beam.solve(one.with_value("beam.max_newton_iterations", 3), T, lay)
+    direct = beam.solve(one.with_value("beam.max_newton_iterations", 20), T, lay)
+    assert halved.converged and direct.converged
+    assert len(halved.thermal_iterations) > len(direct.thermal_iterations) == 1
+    assert halved.preload_N["nut1"]["after"] == pytest.approx(direct.preload_N["nut1"]["after"], rel=1e-9)
+    np.testing.assert_allclose(halved.displacement_um, direct.displacement_um, rtol=1e-8)
 
 
 def test_bearing_spring_translates_the_screw_only(bench, bench_result):
