@@ -31,9 +31,10 @@ def _gmsh_tets():
     return xyz.reshape(-1, 3), np.concatenate(tets), np.concatenate(parts)
 
 
-def mesh_cylinders(h: float, pieces=((0.0, L, R),)):
-    """Tetra mesh (points_m, tets, volume index per tet) of coaxial cylinders (x0, x1, radius) along x,
-    fragmented so that they share nodes; one gmsh volume per piece, in order."""
+def mesh_cylinders(h: float, pieces=((0.0, L, R),), bore: float | None = None):
+    """Tetra mesh (points_m, tets, gmsh volume index per tet) of coaxial cylinders (x0, x1, radius)
+    along x, fragmented so that they share nodes; ``bore`` cuts a coaxial hole of that radius
+    through a single piece."""
     gmsh.initialize()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
@@ -41,7 +42,10 @@ def mesh_cylinders(h: float, pieces=((0.0, L, R),)):
         gmsh.option.setNumber("Mesh.RandomSeed", 1)
         gmsh.model.add("cyl")
         vols = [(3, gmsh.model.occ.addCylinder(x0, 0, 0, x1 - x0, 0, 0, r)) for x0, x1, r in pieces]
-        if len(vols) > 1:
+        if bore is not None:
+            (x0, x1, _), = pieces
+            gmsh.model.occ.cut(vols, [(3, gmsh.model.occ.addCylinder(x0, 0, 0, x1 - x0, 0, 0, bore))])
+        elif len(vols) > 1:
             gmsh.model.occ.fragment(vols[:1], vols[1:])
         gmsh.model.occ.synchronize()
         gmsh.option.setNumber("Mesh.MeshSizeMax", h)
@@ -53,44 +57,55 @@ def mesh_cylinders(h: float, pieces=((0.0, L, R),)):
         gmsh.finalize()
 
 
-def boundary_faces(tets: np.ndarray) -> np.ndarray:
-    """Triangles that belong to exactly one tetrahedron, shape (K, 3)."""
-    faces = np.sort(tets[:, [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]]].reshape(-1, 3), axis=1)
-    uniq, count = np.unique(faces, axis=0, return_counts=True)
-    return uniq[count == 1]
+def boundary_faces(points, tets):
+    """Triangles that belong to exactly one tetrahedron (K, 3) and their outward normals (K, 3)."""
+    local = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])  # face k is opposite vertex k
+    faces = np.sort(tets[:, local].reshape(-1, 3), axis=1)
+    uniq, first, count = np.unique(faces, axis=0, return_index=True, return_counts=True)
+    faces, first = uniq[count == 1], first[count == 1]
+    opposite = tets[first // 4, first % 4]
+    p = points[faces]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    n *= np.sign(np.einsum("ij,ij->i", n, p[:, 0] - points[opposite]))[:, None]
+    return faces, n
 
 
-def boundary_moments(points, faces, x0):
-    """Area, first and second moments of the convex section at x0, from the boundary segments.
+def boundary_moments(points, boundary, x0):
+    """Area, first and second moments of the section at x0, from the boundary segments alone.
 
-    Returns (A, Sy, Sz, Syy, Syz, Szz, segment end points (S, 2, 2)).  The section must contain the
-    axis (outward normals are the ones pointing away from it).
+    Returns (A, Sy, Sz, Syy, Syz, Szz, segment end points (S, 2, 2)).  Each segment's outward
+    normal in the plane follows the outward normal of the boundary triangle it comes from.
     """
+    faces, normal = boundary
     d = points[faces, 0] - x0
     below, on, above = d < 0, d == 0, d > 0
-    segs = []
+    segs, outward = [], []
     # one vertex alone on one side: the two points on its two edges
     for lone_side, other_side in ((below, above), (above, below)):
         sel = np.flatnonzero((lone_side.sum(1) == 1) & (other_side.sum(1) == 2))
         if sel.size:
             i = np.argmax(lone_side[sel], axis=1)
             j, k = (i + 1) % 3, (i + 2) % 3
-            segs.append(np.stack([_edge_point(points, faces, d, sel, i, j), _edge_point(points, faces, d, sel, i, k)], 1))
+            ends = [_edge_point(points, faces, d, sel, i, j), _edge_point(points, faces, d, sel, i, k)]
+            segs.append(np.stack(ends, 1))
+            outward.append(normal[sel])
     # one vertex on the plane, the other two on opposite sides
     sel = np.flatnonzero((on.sum(1) == 1) & (below.sum(1) == 1) & (above.sum(1) == 1))
     if sel.size:
         i, j, k = np.argmax(on[sel], 1), np.argmax(below[sel], 1), np.argmax(above[sel], 1)
         segs.append(np.stack([points[faces[sel, i]][:, 1:], _edge_point(points, faces, d, sel, j, k)], 1))
+        outward.append(normal[sel])
     # an edge on the plane: shared by two boundary triangles (or one, the other lying in the plane)
     sel = np.flatnonzero(on.sum(1) == 2)
     if sel.size:
-        pairs = np.sort(np.where(on[sel][:, :, None] & on[sel][:, None, :] & ~np.eye(3, dtype=bool), faces[sel][:, :, None], -1).reshape(len(sel), -1), axis=1)[:, -2:]
-        pairs = np.unique(pairs, axis=0)
-        segs.append(points[pairs][:, :, 1:])
-    seg = np.concatenate(segs)
+        edge = np.sort(np.where(on[sel], faces[sel], -1), axis=1)[:, 1:]
+        edge, first = np.unique(edge, axis=0, return_index=True)
+        segs.append(points[edge][:, :, 1:])
+        outward.append(normal[sel[first]])
+    seg, outward = np.concatenate(segs), np.concatenate(outward)[:, 1:]
     r1, r2 = seg[:, 0], seg[:, 1]
     m = np.column_stack([r2[:, 1] - r1[:, 1], -(r2[:, 0] - r1[:, 0])])
-    m *= np.sign(np.einsum("ij,ij->i", m, 0.5 * (r1 + r2)))[:, None]
+    m *= np.sign(np.einsum("ij,ij->i", m, outward))[:, None]
     g = 0.5 + np.array([-1, 1]) / (2 * np.sqrt(3))  # 2-point Gauss-Legendre on [0, 1], exact to cubics
     y = r1[:, 0, None] + g * (r2[:, 0] - r1[:, 0])[:, None]
     z = r1[:, 1, None] + g * (r2[:, 1] - r1[:, 1])[:, None]
@@ -117,10 +132,13 @@ def planes(points, n_random=7, n_nodes=6, seed=0):
     return np.unique(np.concatenate([[0.0, L], rng.uniform(0, L, n_random), through]))
 
 
-@pytest.fixture(scope="module", params=[R / 1.5, R / 4], ids=["coarse", "fine"])
+@pytest.fixture(
+    scope="module", params=[(R / 1.5, None), (R / 4, None), (R / 4, 0.5 * R)], ids=["coarse", "fine", "hollow"]
+)
 def cylinder(request):
-    points, tets, _ = mesh_cylinders(request.param)
-    return points, tets
+    h, bore = request.param
+    points, tets, _ = mesh_cylinders(h, bore=bore)
+    return points, tets, np.pi * (R**2 - (bore or 0.0) ** 2)
 
 
 LINEAR = [(20.0, 150.0, 0.0, 0.0), (20.0, -80.0, 400.0, -250.0), (-3.0, 0.0, 0.0, 1e3)]
@@ -130,12 +148,12 @@ LINEAR = [(20.0, 150.0, 0.0, 0.0), (20.0, -80.0, 400.0, -250.0), (-3.0, 0.0, 0.0
 def test_linear_field_exact(cylinder, a, b, c, e):
     """T = a + b x + c y + e z: mean a + b x_i + c y_c + e z_c, std from the central second moments,
     min/max on the boundary vertices; the area is the boundary polygon's, all to 1e-12."""
-    points, tets = cylinder
+    points, tets, nominal_area = cylinder
     xs = planes(points)
     T = a + points @ np.array([b, c, e])
     res = reduce_field(points, tets, T, np.zeros(len(tets), int), ("screw",), {"screw": xs})
     sec = res.component("screw")
-    faces = boundary_faces(tets)
+    faces = boundary_faces(points, tets)
     scale = abs(a) + abs(b) * L + (abs(c) + abs(e)) * R
     for i, x0 in enumerate(xs):
         A, Sy, Sz, Syy, Syz, Szz, seg = boundary_moments(points, faces, x0)
@@ -147,6 +165,7 @@ def test_linear_field_exact(cylinder, a, b, c, e):
         assert sec.T_std_K[i] == pytest.approx(np.sqrt(max(var, 0.0)), rel=1e-9, abs=1e-12 * scale)
         assert abs(sec.T_min_C[i] - Tb.min()) <= 1e-12 * scale
         assert abs(sec.T_max_C[i] - Tb.max()) <= 1e-12 * scale
+    np.testing.assert_allclose(sec.area_m2, nominal_area, rtol=0.1)  # the polygon approximates the disc or ring
     if c == e == 0:
         # the issue's statement: T = a + b x has mean a + b x_i at every plane, relative 1e-12
         np.testing.assert_allclose(sec.T_mean_C, a + b * xs, rtol=1e-12, atol=0)
@@ -154,8 +173,8 @@ def test_linear_field_exact(cylinder, a, b, c, e):
 
 def test_end_face_is_the_face_itself(cylinder):
     """At x = 0 and x = L the section is the end face: the mesh triangles lying in it."""
-    points, tets = cylinder
-    faces = boundary_faces(tets)
+    points, tets, _ = cylinder
+    faces, _ = boundary_faces(points, tets)
     res = reduce_field(points, tets, points[:, 1] ** 2, np.zeros(len(tets), int), ("s",), {"s": np.array([0.0, L])})
     for i, x0 in enumerate((0.0, L)):
         tri = faces[np.all(points[faces, 0] == x0, axis=1)]
@@ -178,7 +197,7 @@ def test_radial_field_converges_second_order():
         points, tets, _ = mesh_cylinders(h)
         T = points[:, 1] ** 2 + points[:, 2] ** 2
         res = reduce_field(points, tets, T, np.zeros(len(tets), int), ("s",), {"s": xs})
-        faces = boundary_faces(tets)
+        faces = boundary_faces(points, tets)
         A_h = np.array([boundary_moments(points, faces, x0)[0] for x0 in xs])
         np.testing.assert_allclose(res.area_m2, A_h, rtol=1e-12)
         err_area.append(np.mean(np.abs(res.area_m2 / (np.pi * R**2) - 1)))
@@ -220,6 +239,7 @@ def test_components_add_up():
     union = reduce_field(points, tets, T, np.zeros(len(tets), int), ("all",), {"all": xs_shaft})
     s, n = split.component("screw"), split.component("sleeve")
     np.testing.assert_allclose(s.area_m2 + n.area_m2, union.area_m2, rtol=1e-12)
-    np.testing.assert_allclose(s.area_m2 * s.T_mean_C + n.area_m2 * n.T_mean_C, union.area_m2 * union.T_mean_C, rtol=1e-12)
+    heat = s.area_m2 * s.T_mean_C + n.area_m2 * n.T_mean_C
+    np.testing.assert_allclose(heat, union.area_m2 * union.T_mean_C, rtol=1e-12)
     np.testing.assert_allclose(np.minimum(s.T_min_C, n.T_min_C), union.T_min_C, rtol=1e-14)
     np.testing.assert_allclose(s.area_m2, np.pi * R**2, rtol=0.05)

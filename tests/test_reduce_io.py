@@ -27,7 +27,8 @@ def test_csv_columns_and_round_trip(reduced, tmp_path):
     reduced.to_csv(path)
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    assert tuple(rows[0]) == CSV_COLUMNS == ("component", "node", "x_mm", "T_mean_C", "area_mm2", "T_min_C", "T_max_C", "T_std_K")
+    expected = ("component", "node", "x_mm", "T_mean_C", "area_mm2", "T_min_C", "T_max_C", "T_std_K")
+    assert tuple(rows[0]) == CSV_COLUMNS == expected
     assert [r[0] for r in rows[1:]] == ["screw"] * 3 + ["nut1"]
     assert float(rows[2][2]) == pytest.approx(3.1) and float(rows[2][4]) == pytest.approx(reduced.area_m2[1] * 1e6)
     back = read_csv(path)
