@@ -198,7 +198,7 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
             return BeamResult(
                 False, f"load step {k} ({F:g} N): {out.message}", f"load step {k} ({F:g} N)", out.residual,
                 reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters),
-                iterations=tuple(rec["iters"]), preload_N=preload, misfit_um=lam * 1e6, **base,
+                iterations=tuple(rec["iters"]), misfit_um=lam * 1e6, **base,
             )
         F_prev = F
         Q, kQ = system.ball_state(q, lam)

@@ -275,12 +275,20 @@ def test_warmer_screw_lowers_preload(bench):
 
 
 # ----------------------------------------------------------------------------- failure and input
-def test_failed_solve_returns_no_numbers(bench):
-    s = bench.with_value("beam.max_newton_iterations", 1)
+@pytest.mark.parametrize(
+    "changes, step",
+    [({"beam.max_newton_iterations": 1}, "reference state"),
+     ({"beam.max_newton_iterations": 3, "loads.force_N": [0.0, -1e6]}, "load step 1")],
+)
+def test_failed_solve_returns_no_numbers(bench, changes, step):
+    s = bench
+    for k, v in changes.items():
+        s = s.with_value(k, v)
     r = beam.solve(s)
     assert not r.converged
-    assert r.failed_step is not None and r.residual_N > s.beam.tolerance_N
-    assert r.force_N.size == 0 and r.displacement_um.size == 0
+    assert r.failed_step.startswith(step) and r.residual_N > s.beam.tolerance_N
+    assert r.force_N.size == 0 and r.displacement_um.size == 0 and r.preload_N == {}
+    assert r.ball_normal_load_N == {} and r.node_displacement_um == {}
     with pytest.raises(beam.BeamInputError, match="not converged"):
         write_load_displacement_csv("/dev/null", {"isothermal": r})
 
