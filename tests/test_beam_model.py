@@ -208,8 +208,9 @@ def test_equilibrium_of_each_nut(bench, bodies, thermal):
 def test_elastic_ball_loads_not_uniform_and_nut1_displaced_more(bench, bench_result):
     """Reference Figure 33 at -2.5 kN: the loads vary along each nut, nut 1 moves more than nut 2.
 
-    Trend of this model: nut 1's balls carry more near the spacer end (load path through the
-    nut body), and the load-bearing nut 1 moves about twice as far as nut 2.
+    Trend of this model at -2.5 kN: nut 1's loads are U-shaped along its balls (77.8 N mid, 81.1 N
+    at the flange end, 83.5 N at the spacer end), nut 2's fall from 50.8 N at the spacer to 42.5 N
+    at its far end; nut 1 moves 1.47 um against the screw under its balls, nut 2 0.88 um.
     """
     r = bench_result
     k = int(np.argmin(np.abs(r.force_N + 2500.0)))
