@@ -197,6 +197,33 @@ def _mean_h(op: _Operator, h_tot) -> dict:
     return out
 
 
+ANDERSON_DEPTH = 3
+
+
+def _anderson(history: list, x: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Next iterate of Anderson acceleration of the fixed point x = G(x), depth ``ANDERSON_DEPTH``.
+
+    ``g`` = G(x); ``history`` holds the last (f = g - x, g) pairs and is updated in place.
+    x_next = g - dG gamma with gamma minimising ||f - dF gamma|| (Walker & Ni, SIAM J. Numer.
+    Anal. 49, 2011, eq. 2.1); the small normal equations use einsum (no threaded BLAS).
+    """
+    history.append((g - x, g))
+    del history[: -(ANDERSON_DEPTH + 1)]
+    if len(history) < 2:
+        return g
+    F = np.stack([f for f, _ in history], axis=1)
+    G = np.stack([gg for _, gg in history], axis=1)
+    dF, dG = np.diff(F, axis=1), np.diff(G, axis=1)
+    M = np.einsum("ni,nj->ij", dF, dF)
+    rhs = np.einsum("ni,n->i", dF, F[:, -1])
+    try:
+        gamma = np.linalg.solve(M + 1e-14 * np.trace(M) * np.eye(M.shape[0]), rhs)
+    except np.linalg.LinAlgError:
+        return g
+    x_next = g - np.einsum("ni,i->n", dG, gamma)
+    return x_next if np.all(np.isfinite(x_next)) else g
+
+
 def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     """Steady temperature field of ``prob`` on ``mesh``.
 
@@ -220,17 +247,19 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     t_assembly = time.perf_counter() - t0
 
     air = prob.air_C
-    theta = np.zeros(mesh.n_nodes)
     # first guess of the surface temperature: 1 K above the air, so free convection is not zero
+    x = None
     h_conv, h_rad = op.film_coefficients(np.full(mesh.n_nodes, air + 1.0))
     solver = None
     cg_iterations, t_solve, t_robin = [], 0.0, 0.0
     converged, change, stats = False, np.inf, LinearSolveStats(True, 0, 0.0)
+    history: list[tuple[np.ndarray, np.ndarray]] = []
     n_iter = 0
     # Inexact fixed point (forcing terms as in Eisenstat & Walker, SIAM J. Sci. Comput. 17, 1996):
     # early solves need only be accurate against the change h(T) still makes; the last one is
     # solved to linear_rtol, so the converged field and its heat balance are at full precision.
     rtol = prob.linear_rtol if prob.h_fixed else max(prob.linear_rtol, 1e-4)
+    theta = np.zeros(mesh.n_nodes)
     for n_iter in range(1, prob.max_iterations + 1):
         t1 = time.perf_counter()
         h_tot = [c + r for c, r in zip(h_conv, h_rad)]
@@ -239,22 +268,25 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
         t_robin += t2 - t1
         if solver is None:
             solver = AMGCG(A)
-        new, stats = solver.solve(A, b, x0=theta if n_iter > 1 else None, rtol=rtol)
+        theta, stats = solver.solve(A, b, x0=theta if n_iter > 1 else None, rtol=rtol)
         t_solve += time.perf_counter() - t2
         cg_iterations.append(stats.iterations)
-        change = float(np.max(np.abs(new - theta))) if n_iter > 1 else float(np.max(np.abs(new)))
-        theta = new
         if not stats.converged:
             break
         if prob.h_fixed:
             converged, change = True, 0.0
             break
-        if n_iter > 1 and change < prob.tolerance_K and rtol <= prob.linear_rtol:
-            converged = True
-            break
+        if x is not None:
+            # fixed-point residual: the field of h(x) minus x
+            change = float(np.max(np.abs(theta - x)))
+            log.debug("fixed point %d: change %.3e K, CG %d at rtol %.1e", n_iter, change, stats.iterations, rtol)
+            if change < prob.tolerance_K and rtol <= prob.linear_rtol:
+                converged = True
+                break
         scale = max(float(np.max(np.abs(theta))), 1e-300)
         rtol = prob.linear_rtol if change < prob.tolerance_K else max(prob.linear_rtol, min(1e-4, 1e-3 * change / scale))
-        h_conv, h_rad = op.film_coefficients(air + theta)
+        x = theta if x is None else _anderson(history, x, theta)
+        h_conv, h_rad = op.film_coefficients(air + x)
     h_tot = [c + r for c, r in zip(h_conv, h_rad)]
     balance = _heat_balance(op, powers, theta, h_conv, h_rad)
     if not converged:
