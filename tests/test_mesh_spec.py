@@ -258,3 +258,13 @@ def test_geometry_variants(name):
         _check_interface(m, i, getattr(s, nut).bore_diameter_mm / s.screw.outer_diameter_mm)
     if name == "nuts_touching":
         assert "nut1__nut2" in m.facets
+
+
+def test_no_slivers_at_default_size(ref):
+    """Tet quality 6 sqrt(2) V / l_rms^3 (1 for the regular tet) stays above 0.05 everywhere."""
+    _, m = ref
+    p = m.points_m[m.tets]
+    i, j = np.array([0, 0, 0, 1, 1, 2]), np.array([1, 2, 3, 2, 3, 3])
+    l_rms = np.sqrt((np.linalg.norm(p[:, i] - p[:, j], axis=2) ** 2).mean(axis=1))
+    q = 6.0 * np.sqrt(2.0) * m.tet_volumes_m3() / l_rms**3
+    assert q.min() > 0.05
