@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 
+import gmsh
 import numpy as np
 
 from . import mesh_gmsh as g
@@ -79,8 +80,6 @@ def mesh_cylinder(radius_m: float, length_m: float, size_m: float, band_m=None) 
         xs = [0.0, x0, x1, L]
     profile = [(0.0, 0.0), (L, 0.0)] + [(x, R) for x in reversed(xs)]
     with g.gmsh_session():
-        import gmsh
-
         vol = g.revolve_profile(profile)
         gmsh.model.occ.synchronize()
         roles: dict[str, list[int]] = {"side": [], "end0": [], "end1": []}
@@ -127,8 +126,6 @@ def mesh_coaxial(inner_radius_m: float, outer_radius_m: float, length_m: float, 
     if not b > a:
         raise MeshInputError(f"outer_radius_m must exceed inner_radius_m={inner_radius_m}; got {outer_radius_m}")
     with g.gmsh_session():
-        import gmsh
-
         vin = g.revolve_profile([(0.0, 0.0), (L, 0.0), (L, a), (0.0, a)])
         vout = g.revolve_profile([(0.0, a), (L, a), (L, b), (0.0, b)])
         gmsh.model.occ.synchronize()

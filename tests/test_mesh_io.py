@@ -93,3 +93,17 @@ def test_write_rejects_other_objects(tmp_path):
 def test_read_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError):
         read_msh(tmp_path / "absent.msh")
+
+
+def test_write_the_live_gmsh_model(tmp_path):
+    from fem3d import mesh_gmsh as g
+
+    with g.gmsh_session():
+        g.revolve_profile([(0, 0), (10, 0), (10, 3), (0, 3)])
+        gmsh.model.occ.synchronize()
+        gmsh.option.setNumber("Mesh.MeshSizeMax", 2.0)
+        g.generate(3)
+        n = gmsh.model.mesh.getNodes()[0].size
+        path = write_msh(tmp_path / "live.msh", gmsh)
+    assert path.read_text().splitlines()[1].startswith("4.1 ")
+    assert len(meshio.read(path).points) == n
