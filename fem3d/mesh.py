@@ -20,17 +20,13 @@ import gmsh
 import numpy as np
 
 from . import mesh_gmsh as g
-from .mesh_gmsh import MeshingError
+from .mesh_gmsh import MeshInputError, MeshingError
 from .mesh_io import write_msh
 from .tetmesh import TetMesh
 
 log = logging.getLogger(__name__)
 
-__all__ = ["mesh_spec", "mesh_cylinder", "mesh_coaxial", "write_msh", "MeshingError"]
-
-
-class MeshInputError(ValueError):
-    """A mesher argument is out of range (names the argument, the value and what is allowed)."""
+__all__ = ["mesh_spec", "mesh_cylinder", "mesh_coaxial", "write_msh", "MeshingError", "MeshInputError"]
 
 
 def _check_positive(name: str, value) -> float:

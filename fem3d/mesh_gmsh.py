@@ -31,6 +31,10 @@ class MeshingError(RuntimeError):
     """gmsh failed, or a part or face role is missing from the generated mesh."""
 
 
+class MeshInputError(ValueError):
+    """A mesher argument is out of range (names the argument, the value and what is allowed)."""
+
+
 @contextlib.contextmanager
 def gmsh_session(threads: int = 1, seed: int = 1, algorithm_3d: int = 10):
     """A gmsh model with fixed options, removed (and gmsh finalized if we started it) on exit.

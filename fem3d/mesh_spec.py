@@ -33,18 +33,14 @@ from .tetmesh import Interface, TetMesh
 log = logging.getLogger(__name__)
 
 
-class MeshSizeError(ValueError):
-    """A mesh size argument is out of range."""
-
-
 def _size(name, value, default):
     v = default if value is None else value
     try:
         v = float(v)
     except (TypeError, ValueError):
-        raise MeshSizeError(f"{name} must be a positive number of mm; got {value!r}") from None
+        raise g.MeshInputError(f"{name} must be a positive number of mm; got {value!r}") from None
     if not np.isfinite(v) or v <= 0:
-        raise MeshSizeError(f"{name} must be a positive number of mm; got {value!r}")
+        raise g.MeshInputError(f"{name} must be a positive number of mm; got {value!r}")
     return v
 
 
