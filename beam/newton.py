@@ -32,7 +32,8 @@ class NewtonOutcome:
     message: str
 
 
-def _solve(J, r):
+def linear_solve(J, r):
+    """Solve J x = r (sparse LU, dense for small systems)."""
     if sp.issparse(J) and J.shape[0] < 64:
         return np.linalg.solve(J.toarray(), r)
     if sp.issparse(J):
@@ -66,7 +67,7 @@ def newton(fun, x0: np.ndarray, tol: float, max_iterations: int, max_halvings: i
         if it == max_iterations:
             break
         try:
-            dx = _solve(J, -r)
+            dx = linear_solve(J, -r)
         except (np.linalg.LinAlgError, RuntimeError) as exc:
             return NewtonOutcome(x, False, it, res, f"singular tangent: {exc}")
         if not np.all(np.isfinite(dx)):

@@ -25,7 +25,7 @@ from . import hertz
 from .errors import BeamInputError
 from .layout import NUTS, BeamLayout
 from .layout import layout as make_layout
-from .newton import _solve, newton
+from .newton import linear_solve, newton
 from .result import BeamResult
 from .system import BeamSystem, build_system
 
@@ -203,7 +203,7 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
         F_prev = F
         Q, kQ = system.ball_state(q, lam)
         u = system.expand(q)
-        v = system.expand(np.atleast_1d(_solve(system.tangent(kQ), e_load)))
+        v = system.expand(np.atleast_1d(linear_solve(system.tangent(kQ), e_load)))
         rec["iters"].append(int(sum(iters)))
         rec["disp"].append(sensor(u) - d_ref)
         rec["tan"].append(1.0 / sensor(v))
