@@ -48,6 +48,7 @@ class Trial:
     right: bool
     shrink: float | None
     seconds: float
+    seed: int = 0  # the synth seed of the trial, to reproduce it
 
 
 @dataclass
@@ -150,7 +151,7 @@ def run_blindtest(spec, trials_per_effect: int = 3, null_trials: int = 6, seed: 
                     row = next(r for r in d.ranking if r.effect == truth) if d.verdict == "indistinguishable" else top
                 shrink = 1.0 - row.heldout_rms_after / row.heldout_rms_before
             trial = Trial(truth, value, d.verdict, tuple(d.best), judge(truth, d.verdict, d.best), shrink,
-                          time.perf_counter() - t0)
+                          time.perf_counter() - t0, trial_seed)
             result.trials.append(trial)
             if progress is not None:
                 progress(trial)

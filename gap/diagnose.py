@@ -27,7 +27,7 @@ from .forward import ForwardModel, measured_profiles
 from .measurements import Campaign
 from .nuisance import NUISANCE
 from .pipeline_backend import make_model
-from .stats import STRONG_EVIDENCE, FitResult, bic, chi2_above_noise, covariance, fit_bounded, forward_selection
+from .stats import STRONG_EVIDENCE, chi2_above_noise, fit_bounded, forward_selection, noise_limit
 from .where import decomposition_rows, load_step_rows, sensor_rows, stage_share
 
 log = logging.getLogger(__name__)
@@ -360,7 +360,7 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
     timings["backend"] = backend
     noise = {"std_C_median": float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else None,
              "std_um_median": float(np.median(campaign.displacement.std_um)),
-             "chi2_noise_limit": float(n + 3.0 * np.sqrt(2.0 * n))}
+             "chi2_noise_limit": noise_limit(n)}
     return Diagnosis(verdict, best, rows, where, selection, separating, n, chi2_0, chi2_after, noise,
                      base.T_C, base.displacement_um, bT, bU, best_fx or {}, timings)
 

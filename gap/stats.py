@@ -102,10 +102,16 @@ def fit_bounded(resid, x0, lower, upper, scale=None, scan: int = 0) -> FitResult
                      str(r.message), r.fun)
 
 
-def chi2_above_noise(chi2: float, n: int, k: int = 0, z: float = 3.0) -> bool:
-    """Is chi2 beyond what noise explains?  chi2 > dof + z sqrt(2 dof) (normal limit of chi2_dof)."""
-    dof = max(n - k, 1)
-    return bool(chi2 > dof + z * math.sqrt(2.0 * dof))
+def chi2_above_noise(chi2: float, n: int, k: int = 0, p: float = 1e-4) -> bool:
+    """Is chi2 beyond what noise explains?  chi2 above the (1 - p) quantile of chi2 with n - k dof."""
+    return bool(chi2 > noise_limit(n, k, p))
+
+
+def noise_limit(n: int, k: int = 0, p: float = 1e-4) -> float:
+    """The (1 - p) quantile of the chi2 distribution with n - k degrees of freedom."""
+    from scipy.stats import chi2 as chi2_dist
+
+    return float(chi2_dist.ppf(1.0 - p, max(n - k, 1)))
 
 
 def forward_selection(fit_set, first: list[str], candidates: list[str], first_fit: FitResult,
