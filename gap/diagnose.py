@@ -341,7 +341,7 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
     # ---- where: residuals, decomposition, stage substitution
     t1 = time.perf_counter()
     base = fm.predict(None)
-    sub = fm.predict(None, measured_profiles=measured_profiles(campaign, base.profiles))
+    sub = fm.predict(None, measured_profiles=measured_profiles(campaign, base.profiles, spec))
     where = {
         "stage_share": stage_share(campaign, base.displacement_um, sub.displacement_um),
         "sensors": sensor_rows(campaign, base.T_C),

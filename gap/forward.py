@@ -254,21 +254,25 @@ class ForwardModel:
         return np.interp(np.asarray(x_mm, dtype=float) * 1e-3, x, T)
 
 
-def measured_profiles(campaign: Campaign, model_profiles: dict | None = None) -> dict:
+def measured_profiles(campaign: Campaign, model_profiles: dict | None = None, spec=None) -> dict:
     """Measured temperatures interpolated along each component, per test: test -> Profiles.
 
     Without ``model_profiles`` the profile is piecewise linear through the sensors (constant
-    beyond the outermost ones).  With them (test -> Profiles of the model) the model's profile is
-    used as the interpolant's shape and shifted by the piecewise-linear interpolation of the
-    sensor residuals (measured - model), so that a component with one sensor keeps its computed
-    axial gradient but takes the measured level.  Components without a sensor are left out (the
-    structural stage keeps the computed ones).
+    beyond the outermost ones).  With them (test -> Profiles of the model) the model's profile
+    gives the interpolant its shape and the residual at the sensors (measured - model) is
+    interpolated and added, T = T_model + e(x), so that a component with one sensor keeps its
+    computed axial shape at the measured level.  With ``spec`` as well, the parts the sensors
+    cannot see take the residual of their closest neighbours: the screw under a nut without a screw
+    sensor there takes that nut's residual (the balls couple the two closely), and a spacer without
+    a sensor the mean residual of the two nuts.  Other components without a sensor are left out
+    (the structural stage keeps the computed ones).
     """
     tt = campaign.temperatures
     out = {}
     for t in campaign.test_ids:
         prof = {}
         m = tt.test_id == t
+        pts = {}
         for comp in sorted(set(tt.component[m])):
             sel = m & (tt.component == comp)
             order = np.argsort(tt.x_mm[sel])
@@ -278,7 +282,23 @@ def measured_profiles(campaign: Campaign, model_profiles: dict | None = None) ->
                 prof[comp] = (xs, Ts)
                 continue
             xm, Tm = model_profiles[t][comp]
-            resid = Ts - np.interp(xs, xm, Tm)
-            prof[comp] = (xm, Tm + np.interp(xm, xs, resid))
+            pts[comp] = (xs, Ts - np.interp(xs, xm, Tm))
+        if model_profiles is not None:
+            if spec is not None:
+                nut_res = {n: float(np.mean(pts[n][1])) for n in ("nut1", "nut2") if n in pts}
+                if "screw" in pts:
+                    xs, es = pts["screw"]
+                    for n, e in nut_res.items():
+                        a, b = (v * 1e-3 for v in spec.thread_range_mm(n))
+                        if not np.any((xs >= a) & (xs <= b)):
+                            xs, es = np.append(xs, 0.5 * (a + b)), np.append(es, e)
+                    order = np.argsort(xs)
+                    pts["screw"] = (xs[order], es[order])
+                if "spacer" in model_profiles[t] and "spacer" not in pts and len(nut_res) == 2:
+                    xm = model_profiles[t]["spacer"][0]
+                    pts["spacer"] = (xm[:1], np.array([np.mean(list(nut_res.values()))]))
+            for comp, (xs, es) in pts.items():
+                xm, Tm = model_profiles[t][comp]
+                prof[comp] = (xm, Tm + np.interp(xm, xs, es))
         out[t] = prof
     return out

@@ -1,0 +1,64 @@
+"""Where the gap lies: decomposition against a closed form, stage shares by substitution."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import spec as spec_mod
+from gap.diagnose import diagnose
+from gap.forward import ForwardModel, measured_profiles
+from gap.synth import synthesize
+from gap.where import decompose, stage_share
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return spec_mod.load(ROOT / "examples" / "reference_bench.toml")
+
+
+def test_decomposition_recovers_a_quadratic():
+    F = -500.0 * np.arange(7)
+    kN = F * 1e-3
+    r = 0.12 - 0.05 * kN + 0.004 * kN**2
+    d = decompose(F, r, np.full(7, 0.02))
+    assert d["offset_um"] == pytest.approx(0.12) and d["slope_um_per_kN"] == pytest.approx(-0.05)
+    assert d["curvature"] == pytest.approx(0.004)
+    d2 = decompose(F[:2], r[:2], np.full(2, 0.02))  # two steps: a line, no curvature
+    assert d2["curvature"] == 0.0 and d2["offset_um"] == pytest.approx(0.12)
+
+
+@pytest.mark.parametrize(
+    "effects, stage, least",
+    [
+        ({"table_heat": {"power_W": 5.0}}, "thermal", 0.6),
+        ({"sensor_offset": {"offset_um": 0.5}}, "structural", 0.9),
+        ({"preload_error": {"factor": 0.8}}, "structural", 0.7),
+    ],
+)
+def test_stage_share_by_substitution(bench, effects, stage, least):
+    c = synthesize(bench, effects, seed=3).campaign
+    fm = ForwardModel(bench, c)
+    base = fm.predict(None)
+    sub = fm.predict(None, measured_profiles=measured_profiles(c, base.profiles, bench))
+    share = stage_share(c, base.displacement_um, sub.displacement_um)
+    assert share[stage] >= least
+    assert share["thermal"] + share["structural"] == pytest.approx(1.0)
+
+
+def test_indistinguishable_effects_come_with_a_separating_measurement(bench):
+    """Preload and Hertz constant act alike on a 0..-3 kN curve: if the diagnosis cannot tell them
+    apart it says so and names where the two fitted models differ most."""
+    c = synthesize(bench, {"preload_error": {"factor": 0.78}}, seed=5).campaign
+    d = diagnose(bench, c, heldout=False)
+    assert "preload_error" in d.best
+    if d.verdict == "indistinguishable":
+        assert set(d.best) == {"preload_error", "contact_stiffness"}
+        sep = d.separating
+        assert sep["kind"] in ("temperature", "displacement") and sep["z"] > 1.0
+    else:
+        assert d.verdict == "effect" and d.best == ["preload_error"]
