@@ -166,7 +166,12 @@ class ForwardModel:
     def thermal(self, t: TestPoint, eff: EffectInputs) -> Profiles:
         """Component temperature profiles of test ``t``: component -> (x_m, T_C)."""
         bn, ur = self._responses(t.id, eff.conductance_factor, eff.convection_factor)
-        T = ur.field(self.sources_W(t, eff), t.ambient_C + eff.ambient_offset_K)
+        powers = self.sources_W(t, eff)
+        missing = [n for n, P in powers.items() if P != 0.0 and n not in ur.names]
+        if missing:
+            raise ValueError(f"test {t.id!r}: heat source {missing} has no place in this assembly "
+                             f"(heat_pad_W needs a table); sources here: {list(ur.names)}")
+        T = ur.field({n: P for n, P in powers.items() if n in ur.names}, t.ambient_C + eff.ambient_offset_K)
         return {b.name: (b.centres_m, T[bn.net.slice(b.name)]) for b in bn.net.bars}
 
     # ------------------------------------------------------------------ structural stage

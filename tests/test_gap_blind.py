@@ -98,3 +98,13 @@ def test_pipeline_1d_backend_recovers_a_hidden_effect(bench):
     assert d.verdict == "effect" and d.best == ["convection"]
     row = d.ranking[0]
     assert abs(row.params["factor"] - 1.3) < max(4 * row.param_std["factor"], 0.02)
+
+
+def test_second_example_without_table(tmp_path):
+    """The 32x5 example has no table (no heat-pad test): the campaign and diagnosis adapt."""
+    s = spec_mod.load(ROOT / "examples" / "ballscrew_32x5.toml")
+    r = synthesize(s, {"contact_conductance": {"factor": 0.4}}, seed=4)
+    assert [t.id for t in r.campaign.tests if t.heat_pad_W > 0] == []
+    write_synth(tmp_path / "m", r)
+    d = diagnose(s, load_campaign(tmp_path / "m", s), heldout=False)
+    assert judge("contact_conductance", d.verdict, d.best)
