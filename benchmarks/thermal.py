@@ -6,7 +6,7 @@ h frozen), the fixed-point and CG iterations, the heat-balance mismatch and the 
 NGSolve is installed (benchmark-only extra ``bench``), the same linear problem is assembled and
 solved in NGSolve on the same mesh and the time ratio is printed.
 
-Run: ``.venv/bin/python benchmarks/thermal.py [--fine-size-mm 4.0 --fine-nut-size-mm 1.6]``
+Run: ``.venv/bin/python benchmarks/thermal.py [--fine-size-mm 3.5 --fine-nut-size-mm 1.4]``
 """
 
 from __future__ import annotations
@@ -122,8 +122,8 @@ def run(spec, label, size_mm=None, nut_size_mm=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--fine-size-mm", type=float, default=4.0)
-    ap.add_argument("--fine-nut-size-mm", type=float, default=1.6)
+    ap.add_argument("--fine-size-mm", type=float, default=3.5)
+    ap.add_argument("--fine-nut-size-mm", type=float, default=1.4)
     ap.add_argument("--skip-fine", action="store_true")
     args = ap.parse_args(argv)
     spec = specmod.load(ROOT / "examples" / "reference_bench.toml")

@@ -62,6 +62,8 @@ class ThermalResult:
     h_W_per_m2K : dict role -> area-mean film coefficient of the last solve (convection + radiation).
     timings_s : dict ``assembly``, ``solve`` [s].
     stats : dict ``n_nodes``, ``n_tets``, ``cg_iterations`` (list per fixed-point iteration), ``amg_levels``.
+    facet_h : dict role -> ndarray (K,), film coefficient per triangle of the last solve (what
+        :func:`unit_responses` freezes).
     """
 
     T_C: np.ndarray
@@ -103,6 +105,10 @@ class _Operator:
             h_c = c.conductance_W_per_m2K * (prob.nut_screw_conductance_factor if c.kind == "nut_screw" else 1.0)
             A = A + contact_matrix(mesh, iface, h_c)
             self.contacts.append((iface, h_c))
+        covered = {(c.outer_role, c.inner_role) for c in prob.contacts}
+        for key in by_roles:
+            if key not in covered:
+                log.warning("mesh interface %s/%s has no contact conductance: the faces are insulated", *key)
         self.K = A.tocsr()
         self.face_tris = [mesh.facets[f.role] for f in prob.faces]
         self.face_areas = [forms.triangle_areas(pts, t) for t in self.face_tris]

@@ -145,8 +145,13 @@ def test_outputs_open_and_round_trip(tmp_path, mesh, result):
     back = meshio.read(vtu)
     assert np.array_equal(back.point_data["T_C"], result.T_C)
     assert np.array_equal(back.cell_data["component"][0], mesh.tet_part)
+    assert np.array_equal(back.cells_dict["tetra"], mesh.tets)
+    assert {name: int(back.field_data[name][0]) for name in mesh.part_names} == {
+        name: i for i, name in enumerate(mesh.part_names)
+    }
     grid = pyvista.read(vtu)
     assert grid.n_points == mesh.n_nodes and grid.n_cells == mesh.n_tets
+    assert int(grid.field_data["nut1"][0]) == mesh.part_index("nut1")
     assert grid.volume == pytest.approx(mesh.tet_volumes_m3().sum(), rel=1e-12)
     js = tmp_path / "heat_balance.json"
     write_heat_balance_json(js, result)
