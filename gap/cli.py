@@ -47,7 +47,7 @@ def cmd_diagnose(args) -> int:
     s = spec_mod.load(args.spec)
     camp = load_campaign(args.measured, s)
     effects = tuple(args.effects.split(",")) if args.effects else None
-    kw = {"dx_mm": args.dx_mm, "heldout": not args.no_heldout, "backend": args.backend}
+    kw = {"dx_mm": args.dx_mm, "heldout": not args.no_heldout, "backend": args.backend, "verify": args.verify}
     if effects:
         kw["effect_ids"] = effects
     d = diagnose(s, camp, **kw)
@@ -57,6 +57,9 @@ def cmd_diagnose(args) -> int:
     print(f"verdict: {d.verdict}" + (f" ({', '.join(d.best)})" if d.best else ""))
     print(f"best effect {top.effect}: delta BIC {top.delta_bic:.1f}, rms {top.rms_before:.2f} -> {top.rms_after:.2f}, "
           f"held-out {top.heldout_rms_before:.2f} -> {top.heldout_rms_after:.2f}")
+    if d.verification:
+        v = d.verification
+        print(f"on the {v['backend']} pipeline: rms {v['rms_before']:.2f} -> {v['rms_after']:.2f} with {v['params']}")
     print(f"wrote {args.out}/report.md, report.json ({d.timings_s['total']:.1f} s)")
     return 0
 
@@ -126,6 +129,7 @@ def add_subcommands(sub) -> None:
     d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check")
     d.add_argument("--backend", choices=("reduced", "1d", "3d"), default="reduced",
                    help="forward model: reduced thermal-elastic network (fast), or the project's 1D/3D thermal + beam stages")
+    d.add_argument("--verify", choices=("1d", "3d"), help="refit the diagnosed effect on the project's 1D or 3D thermal + beam stages")
     d.add_argument("--no-plots", action="store_true")
     d.set_defaults(func=cmd_diagnose)
 

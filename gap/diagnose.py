@@ -86,6 +86,7 @@ class Diagnosis:
     best_um: np.ndarray | None
     best_fit: dict = field(default_factory=dict)
     timings_s: dict = field(default_factory=dict)
+    verification: dict | None = None
 
     def to_json(self) -> dict:
         """The report.json structure (DESIGN 5 names; extra keys added, never renamed)."""
@@ -101,6 +102,7 @@ class Diagnosis:
             "chi2_after": self.chi2_after,
             "noise_level": self.noise_level,
             "timings_s": self.timings_s,
+            "verification": self.verification,
         }
 
 
@@ -177,7 +179,7 @@ def _rms(z) -> float:
 
 def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_ids=fx.EFFECT_IDS,
              threshold: float = STRONG_EVIDENCE, heldout: bool = True, backend: str = "reduced",
-             mesh=None, scan: int = 13) -> Diagnosis:
+             mesh=None, scan: int = 13, verify: str | None = None) -> Diagnosis:
     """Diagnose the gap between ``spec``'s model and ``campaign``.
 
     Parameters
@@ -200,6 +202,9 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         a mesh of ``spec`` for the "3d" backend (default: a coarse one is made).
     scan : int
         grid points of the start scan of each single-effect fit.
+    verify : str, optional
+        "1d" or "3d": refit the diagnosed effects on the project's stages
+        (:func:`verify_on_pipeline`) and report the residual there before and after.
     """
     t0 = time.perf_counter()
     timings = {}
@@ -361,8 +366,44 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
     noise = {"std_C_median": float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else None,
              "std_um_median": float(np.median(campaign.displacement.std_um)),
              "chi2_noise_limit": noise_limit(n)}
+    ver = None
+    if verify is not None and best_fx:
+        t1 = time.perf_counter()
+        ver = verify_on_pipeline(spec, campaign, best_fx, verify, mesh)
+        timings["verification"] = time.perf_counter() - t1
     return Diagnosis(verdict, best, rows, where, selection, separating, n, chi2_0, chi2_after, noise,
-                     base.T_C, base.displacement_um, bT, bU, best_fx or {}, timings)
+                     base.T_C, base.displacement_um, bT, bU, best_fx or {}, timings, ver)
+
+
+def verify_on_pipeline(spec, campaign: Campaign, effects: dict, backend: str = "1d", mesh=None) -> dict:
+    """Refit ``effects`` (starting from the diagnosis's values) on the pipeline backend.
+
+    Returns the normalised residual RMS of the pipeline model without and with the refitted
+    effects (no nuisance calibration), the refitted parameters with their std, and the RMS in K
+    and um: a check that the effect found with the fast model also closes the gap of the
+    project's own stages.
+    """
+    fm = make_model(backend, spec, campaign, DIAGNOSIS_DX_MM, None, mesh)
+    y = np.concatenate([campaign.temperatures.T_C, campaign.displacement.displacement_um])
+    sig = np.concatenate([campaign.temperatures.std_C, campaign.displacement.std_um])
+    nT = len(campaign.temperatures)
+    ids = list(effects)
+    ps = _params(ids)
+
+    def z_of(eff):
+        p = fm.predict(eff)
+        return (np.concatenate([p.T_C, p.displacement_um]) - y) / sig
+
+    z0 = z_of(None)
+    x0 = [effects[e][p.name] for e, p in ps]
+    f = fit_bounded(lambda x: z_of(_to_effects(ps, x)), x0, [p.lower for _, p in ps], [p.upper for _, p in ps],
+                    [p.scale for _, p in ps])
+    z1 = f.residual
+    return {"backend": backend, "effects": ids, "params": _to_effects(ps, f.x), "param_std": _to_effects(ps, f.std),
+            "rms_before": _rms(z0), "rms_after": _rms(z1),
+            "rms_K_before": _rms(z0[:nT] * sig[:nT]), "rms_K_after": _rms(z1[:nT] * sig[:nT]),
+            "rms_um_before": _rms(z0[nT:] * sig[nT:]), "rms_um_after": _rms(z1[nT:] * sig[nT:]),
+            "converged": f.converged, "evaluations": f.nfev}
 
 
 def _pair(singles, eid):

@@ -105,6 +105,12 @@ def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str)
         lines += ["", "## Forward selection", ""]
         lines += _table([{"effects": ", ".join(s["effects"]), "delta_bic": s["delta_bic"], "chi2": s["chi2"]} for s in d.selection],
                         ["effects", "delta_bic", "chi2"], {"delta_bic": "{:.1f}", "chi2": "{:.1f}"})
+    if d.verification:
+        v = d.verification
+        lines += ["", f"## Check on the {v['backend']} pipeline stages", "",
+                  f"Refitted there: {v['params']} (std {v['param_std']}). Normalised residual RMS of the pipeline model "
+                  f"{v['rms_before']:.2f} -> {v['rms_after']:.2f} ({v['rms_K_before']:.3f} -> {v['rms_K_after']:.3f} K, "
+                  f"{v['rms_um_before']:.3f} -> {v['rms_um_after']:.3f} um)."]
     lines += ["", "## Stage substitution", "",
               f"Displacement chi2 with the computed temperatures {d.where['stage_share']['chi2_model']:.1f}, with the measured "
               f"ones {d.where['stage_share']['chi2_measured_temperatures']:.1f}.", "",
