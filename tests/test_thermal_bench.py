@@ -225,3 +225,15 @@ def test_every_conductance_pair_conserves_heat(bench):
     assert hb["sources_W"]["bearing_fixed"] == 2.0 and hb["sources_W"]["heat_pad"] == 5.0
     assert abs(hb["relative_mismatch"]) < 1e-9
     assert len(hb["contacts_W"]) == len(mesh.interfaces) >= 6
+
+
+def test_second_example_solves():
+    """examples/ballscrew_32x5.toml (no table, no bearing housings): converged, balanced, warm."""
+    spec = specmod.load(EXAMPLE.with_name("ballscrew_32x5.toml"))
+    mesh = mesh_spec(spec)
+    res = solve(mesh, problem_from_spec(spec, mesh))
+    assert res.converged
+    assert abs(res.heat_balance["relative_mismatch"]) < 1e-6
+    assert sum(res.heat_balance["sources_W"].values()) == pytest.approx(sources.friction_heat_W(spec)[0], rel=1e-12)
+    for part in mesh.part_names:
+        assert res.T_C[part_nodes(mesh, part)].min() > spec.operation.ambient_C, part

@@ -163,3 +163,41 @@ def test_coaxial_cylinders_gap_conductance():
     outer_nodes = np.unique(mesh.tets[~inner])
     exact = Q_per_m / (2 * np.pi * b * h) + Q_per_m / (2 * np.pi * k) * np.log(b / r[outer_nodes])
     assert np.max(np.abs(res.T_C[outer_nodes] - T_AIR - exact)) < 0.01 * exact.max()
+
+
+@pytest.mark.parametrize("radiation, free_convection", [(True, False), (False, True), (True, True)])
+def test_fixed_point_of_radiation_and_free_convection(radiation, free_convection):
+    """Solid cylinder, uniform generation, adiabatic ends, losing heat by radiation
+    eps sigma (T_s^4 - T_a^4) (reference eq. 3.3, not linearised here) and/or Morgan free convection
+    h(T_s) (T_s - T_a) (eq. 3.15): T_s solves P/A = loss(T_s), the interior is T_s + q(R^2 - r^2)/(4k)."""
+    import spec as specmod
+    from pathlib import Path
+
+    from fem3d import convection
+
+    bench = specmod.load(Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml")
+    air = bench.operation.ambient_C
+    R, L, k, q, eps = 0.02, 0.05, 50.0, 2e5, 0.8
+    mesh = mesh_cylinder(R, L, 0.004)
+    power = q * mesh.tet_volumes_m3().sum()
+    area = mesh.facet_areas_m2("side").sum()
+    face = Face("side", group="other", diameter_m=2 * R, emissivity=eps if radiation else 0.0)
+    if not free_convection:
+        face = Face("side", h_W_per_m2K=0.0, emissivity=eps)
+    prob = ThermalProblem({"cyl": k}, (face,), air, sources=(Source("gen", power, part="cyl"),), spec=bench)
+    res = solve(mesh, prob)
+    assert res.converged and res.iterations > 2
+
+    def loss(Ts):
+        out = 0.0
+        if radiation:
+            out += eps * convection.SIGMA_W_PER_M2K4 * ((Ts + 273.15) ** 4 - (air + 273.15) ** 4)
+        if free_convection:
+            out += float(convection.h_for_role(bench, "other", 2 * R, Ts)) * (Ts - air)
+        return out - power / area
+
+    Ts = optimize.brentq(loss, air + 1e-6, air + 500.0)
+    r = radius(mesh)
+    exact = Ts + q * (R**2 - r**2) / (4 * k)
+    assert np.max(np.abs(res.T_C - exact)) < 0.01 * (exact.max() - air)
+    assert abs(res.heat_balance["relative_mismatch"]) < 1e-9
