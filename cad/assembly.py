@@ -38,12 +38,56 @@ def _table_solid(box: geo.Box) -> cq.Solid:
     return block.cut(bore)
 
 
-def part_solids(spec) -> dict[str, cq.Solid]:
-    """One cadquery solid per part of ``spec``, in ``spec.parts`` order (mm)."""
+#: turns per swept piece of the groove (OCC's pipe shell fails on helices of ~100+ turns)
+_TURNS_PER_PIECE = 10
+
+
+def _groove_pieces(g: geo.Groove) -> list[cq.Solid]:
+    """Sweeps of the groove circle along its helix about +x, in pieces of whole turns.
+
+    The circle lies in the axial plane at the helix start; with the Frenet frame it stays in the
+    axial plane, so each piece is a helicoidal sweep of an axial section.  Pieces start at whole
+    turns, so they all start at angle 0 and join end to end; the last one is shorter.
+    """
+    pieces = []
+    step = _TURNS_PER_PIECE * g.lead
+    x = g.x0
+    while x < g.x1 - 1e-9:
+        h = min(step, g.x1 - x)
+        helix = cq.Wire.makeHelix(pitch=g.lead, height=h, radius=g.center_radius)  # about +z from 0
+        circle = cq.Wire.makeCircle(g.radius, cq.Vector(g.center_radius, 0, 0), cq.Vector(0, 1, 0))
+        swept = cq.Solid.sweep(circle, [], helix, isFrenet=True)
+        # +z -> +x: rotate 90 degrees about +y, then move the start to x
+        pieces.append(swept.rotate(cq.Vector(0, 0, 0), cq.Vector(0, 1, 0), 90).translate(cq.Vector(x, 0, 0)))
+        x += h
+    return pieces
+
+
+def cut_groove(screw: cq.Solid, groove: geo.Groove) -> cq.Solid:
+    """``screw`` minus the helical ``groove`` (about 1.5 s per ten turns).
+
+    ``screw`` should have a single crest face: cuts across the circles that split the crest for
+    the face roles come out with wrong volumes in OCC.
+    """
+    out = screw.cut(*_groove_pieces(groove))
+    if not out.isValid():
+        raise RuntimeError("cutting the helical groove gave an invalid solid")
+    return out
+
+
+def part_solids(spec, helix: bool = False) -> dict[str, cq.Solid]:
+    """One cadquery solid per part of ``spec``, in ``spec.parts`` order (mm).
+
+    With ``helix`` the screw carries its helical ball groove (CAD detail; the thermal model and the
+    mesher use the solid of revolution, DESIGN 3.1).
+    """
     solids = {}
     for part in spec.parts:
         if part == "screw":
-            solids[part] = _revolved(geo.screw_profile(spec))
+            # booleans of the helix against the split crest edges go wrong in OCC: no splits then
+            solids[part] = _revolved(geo.screw_profile(spec, split=not helix))
+            if helix:
+                solids[part] = cut_groove(solids[part], geo.screw_groove(spec))
         elif part in ("nut1", "nut2"):
             solids[part] = _revolved(geo.nut_profile(spec, part))
         elif part == "spacer":
@@ -55,11 +99,13 @@ def part_solids(spec) -> dict[str, cq.Solid]:
     return solids
 
 
-def build_assembly(spec) -> cq.Assembly:
+def build_assembly(spec, helix: bool = False) -> cq.Assembly:
     """A flat cadquery Assembly named after the spec, one child per part.
 
     Children are named ``screw``, ``nut1``, ``nut2`` and, when present, ``spacer``, ``table``,
-    ``bearing_fixed``, ``bearing_floating``; lengths in mm, x along the screw axis.
+    ``bearing_fixed``, ``bearing_floating``; lengths in mm, x along the screw axis.  Screw and nuts
+    are solids of revolution; ``helix=True`` cuts the screw's ball groove (CAD detail only, a few
+    seconds; never used for meshing).
 
     Raises
     ------
@@ -67,7 +113,7 @@ def build_assembly(spec) -> cq.Assembly:
         if the parts do not fit together (nut bore inside the screw, table not around nut 1, ...).
     """
     assy = cq.Assembly(name=spec.name)
-    for name, solid in part_solids(spec).items():
+    for name, solid in part_solids(spec, helix=helix).items():
         assy.add(solid, name=name, color=cq.Color(*_COLORS[name]))
     return assy
 

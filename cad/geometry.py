@@ -75,8 +75,9 @@ def journal_split_points(spec, which: str) -> list[float]:
     return _dedup([L - h.length_mm], spec.seat_floating_start_mm, L)
 
 
-def screw_profile(spec) -> list[tuple[float, float]]:
-    """(x, r) polygon of the screw [mm]: journals at both ends, crest surface split at every x that matters."""
+def screw_profile(spec, split: bool = True) -> list[tuple[float, float]]:
+    """(x, r) polygon of the screw [mm]: journals at both ends, crest surface split at every x that
+    matters for the face roles (``split=False``: one crest face, for the grooved CAD detail)."""
     L = spec.screw.length_mm
     R = screw_outer_radius(spec)
     rj = journal_radius(spec)
@@ -91,7 +92,7 @@ def screw_profile(spec) -> list[tuple[float, float]]:
     top = [(L, rj)] + [(x, rj) for x in reversed(journal_split_points(spec, "floating"))]
     if b < L - SPLIT_TOL_MM:
         top += [(b, rj), (b, R)] if step else [(b, R)]
-    top += [(x, R) for x in reversed(screw_split_points(spec))]
+    top += [(x, R) for x in reversed(screw_split_points(spec))] if split else []
     if a > SPLIT_TOL_MM:
         top += [(a, R), (a, rj)] if step else [(a, R)]
     top += [(x, rj) for x in reversed(journal_split_points(spec, "fixed"))] + [(0.0, rj)]
@@ -176,3 +177,40 @@ def table_box(spec) -> Box:
     if x0 < a - SPLIT_TOL_MM or x1 > b + SPLIT_TOL_MM:
         raise GeometryError(f"table: x range [{x0}, {x1}] must lie within nut1's body [{a}, {b}] that it houses")
     return Box(x0, x1, -0.5 * t.width_mm, 0.5 * t.width_mm, t.bottom_z_mm, t.top_z_mm, rb)
+
+
+@dataclass(frozen=True)
+class Groove:
+    """Helical ball groove of the screw (optional CAD detail), mm.
+
+    A circle of radius ``radius`` (= screw conformity x ball diameter) in the axial plane whose
+    centre runs on the helix of radius ``center_radius`` (root radius + groove radius, so the groove
+    bottom is the root diameter) and lead ``lead`` from ``x0`` to ``x1``.
+    """
+
+    center_radius: float
+    radius: float
+    lead: float
+    x0: float
+    x1: float
+
+
+def screw_groove(spec) -> Groove:
+    """The ball groove over the screw crest between the journals (single-arc profile).
+
+    It runs out max(lead, groove radius) before each journal step, so the groove lies wholly in the
+    crest and its sweep never shares a plane with a step face.
+    """
+    rg = spec.contact.screw_conformity * spec.balls.diameter_mm
+    rc = 0.5 * spec.screw.root_diameter_mm + rg
+    R = screw_outer_radius(spec)
+    if not (rc - rg < R < rc + rg):
+        raise GeometryError(
+            f"screw.root_diameter_mm: got {spec.screw.root_diameter_mm}; with a groove radius {rg} the groove "
+            f"must cut the crest at radius {R}"
+        )
+    margin = max(spec.screw.lead_mm, rg)
+    x0, x1 = spec.seat_fixed_end_mm + margin, spec.seat_floating_start_mm - margin
+    if not x1 > x0:
+        raise GeometryError(f"screw.length_mm: the crest [{spec.seat_fixed_end_mm}, {spec.seat_floating_start_mm}] is too short for a groove")
+    return Groove(rc, rg, spec.screw.lead_mm, x0, x1)

@@ -168,3 +168,34 @@ def test_profiles_are_closed_polygons_without_repeats():
         pts = [tuple(p) for p in prof]
         assert len(set(pts)) == len(pts)
         assert all(p[1] >= 0 for p in pts)
+
+
+def groove_volume_mm3(g, R):
+    """Material a helical groove removes from a crest of radius R.
+
+    A helicoidal sweep of an axial section removes, per turn, what revolving that section would
+    (Pappus): 2 pi r_bar A, with A the part of the groove disc inside r < R (a circular segment at
+    distance c = r_c - R from the disc centre) and r_bar its centroid radius.
+    """
+    c = g.center_radius - R
+    a = math.acos(c / g.radius)
+    area = g.radius**2 * a - c * math.sqrt(g.radius**2 - c * c)
+    d = 4 * g.radius * math.sin(a) ** 3 / (3 * (2 * a - math.sin(2 * a)))  # segment centroid from centre
+    return (g.x1 - g.x0) / g.lead * 2 * pi * (g.center_radius - d) * area
+
+
+@pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.stem)
+def test_helical_groove_volume(example):
+    import dataclasses
+
+    from cad.assembly import _revolved, cut_groove
+
+    s = spec.load(example)
+    g = geo.screw_groove(s)
+    assert g.x0 - g.radius >= s.seat_fixed_end_mm and g.x1 + g.radius <= s.seat_floating_start_mm
+    g = dataclasses.replace(g, x1=g.x0 + 12 * g.lead)  # two pieces (10 + 2 turns), ~2 s
+    plain = _revolved(geo.screw_profile(s, split=False))
+    grooved = cut_groove(plain, g)
+    removed = plain.Volume() - grooved.Volume()
+    # 1e-4: the swept surface is OCC's B-spline approximation of the pipe
+    assert removed == pytest.approx(groove_volume_mm3(g, s.screw.outer_diameter_mm / 2), rel=1e-4)
