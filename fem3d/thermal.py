@@ -27,7 +27,7 @@ from . import convection as conv
 from . import forms
 from .contact import contact_heat_W, contact_matrix
 from .linsolve import AMGCG, LinearSolveStats
-from .problem import Face, ThermalProblem, ThermalProblemError
+from .problem import ThermalProblem, ThermalProblemError
 from .tetmesh import TetMesh
 
 log = logging.getLogger(__name__)
