@@ -5,7 +5,8 @@ Synthesises the issue's campaign on the reference bench (static, two speeds, hea
 with every catalogued effect, the forward selection and the leave-one-test-out check, and prints
 the wall time per phase, the thermal solves and the verdict.
 
-Run: .venv/bin/python benchmarks/diagnose.py [EFFECT=VALUE]
+Run: .venv/bin/python benchmarks/diagnose.py [EFFECT=VALUE] [--backend reduced|1d|3d] [--no-heldout]
+(the 5-minute target is for the default reduced backend; 1d and 3d run the project's stages)
 """
 
 from __future__ import annotations
@@ -24,18 +25,25 @@ from gap.synth import synthesize  # noqa: E402
 
 
 def main(argv):
+    backend = "reduced"
+    if "--backend" in argv:
+        backend = argv[argv.index("--backend") + 1]
+        argv = [a for a in argv if a not in ("--backend", backend)]
+    heldout = "--no-heldout" not in argv
+    argv = [a for a in argv if a != "--no-heldout"]
     s = spec_mod.load(ROOT / "examples" / "reference_bench.toml")
     eid, params = parse_assignment(argv[0] if argv else "contact_conductance=0.5")
     t0 = time.perf_counter()
     camp = synthesize(s, {eid: params}, seed=42).campaign
     t_synth = time.perf_counter() - t0
     t0 = time.perf_counter()
-    d = diagnose(s, camp, effect_ids=EFFECT_IDS, heldout=True)
+    d = diagnose(s, camp, effect_ids=EFFECT_IDS, heldout=heldout, backend=backend)
     wall = time.perf_counter() - t0
     print(f"campaign: {len(camp.tests)} tests, {len(camp.temperatures)} temperatures, {len(camp.displacement)} load steps")
     print(f"hidden effect: {eid} {params}")
     print(f"synth: {t_synth:.2f} s")
-    print(f"diagnose (10 effects, selection, leave-one-test-out): {wall:.1f} s wall (target < 300 s)")
+    print(f"diagnose, {backend} backend (10 effects, selection{', leave-one-test-out' if heldout else ''}): "
+          f"{wall:.1f} s wall (target < 300 s)")
     for k, v in d.timings_s.items():
         print(f"  {k:<16} {v:.2f}" if isinstance(v, float) else f"  {k:<16} {v}")
     print(f"verdict: {d.verdict} {d.best}")

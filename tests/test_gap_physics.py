@@ -154,3 +154,34 @@ def test_reduced_model_agrees_with_the_pipeline_stages(bench):
     Fp = bench.preload.force_N
     tid = c.tests[1].id
     assert np.sign(p.preload_N[tid][0] - Fp) == np.sign(r.preload_N[tid][0] - Fp)
+
+
+def test_3d_backend_superposition_matches_a_direct_solve(bench):
+    """The 3D backend reduces unit responses once and superposes them: with 3 W of table heat
+    added, the reduced component means agree with a direct 3D solve of that problem (h frozen at
+    the operating point, so within the film-coefficient change: 3 % of the rise), and the nominal
+    rises with the 1D thermal path within 25 % (DESIGN 3.5: 1D is the cross-check of 3D + reduce)."""
+    import dataclasses
+
+    from fem3d.problem import problem_from_spec
+    from fem3d.thermal import solve
+    from gap.pipeline_backend import PipelineForwardModel
+    from gap.synth import default_tests
+
+    c = design_campaign(bench, tests=default_tests(bench)[1:2])
+    t = c.tests[0]
+    m3 = PipelineForwardModel(bench, c, thermal="3d", size_mm=16.0, nut_size_mm=7.0)
+    eff = __import__("gap.effects", fromlist=["effect_inputs"]).effect_inputs({"table_heat": {"power_W": 3.0}})
+    sup = m3.thermal(t, eff)
+    s_t = m3._specs[t.id]
+    prob = dataclasses.replace(problem_from_spec(s_t, m3.mesh), table_heat_W=3.0)
+    res = solve(m3.mesh, prob)
+    assert res.converged
+    red = m3._cuts.reduce(res.T_C)
+    air = t.ambient_C
+    for comp in ("screw", "nut1", "nut2"):
+        direct = np.asarray(red.component(comp).T_mean_C)
+        np.testing.assert_allclose(sup[comp][1] - air, direct - air, rtol=0.03, atol=0.05)
+    m1 = PipelineForwardModel(bench, c, thermal="1d")
+    p3, p1 = m3.predict(None), m1.predict(None)
+    np.testing.assert_allclose(p3.T_C - air, p1.T_C - air, rtol=0.25)
