@@ -237,3 +237,13 @@ def test_second_example_solves():
     assert sum(res.heat_balance["sources_W"].values()) == pytest.approx(sources.friction_heat_W(spec)[0], rel=1e-12)
     for part in mesh.part_names:
         assert res.T_C[part_nodes(mesh, part)].min() > spec.operation.ambient_C, part
+
+
+def test_unit_responses_at_converged_state_reproduce_it(bench, mesh, result):
+    """With h frozen at the converged correlations and radiation, the superposition of the
+    per-source solves gives back the nonlinear field at its own powers and ambient."""
+    points = mesh.points_m.copy()
+    ur = unit_responses(mesh, problem_from_spec(bench, mesh), state=result)
+    rise = result.T_C - bench.operation.ambient_C
+    assert np.max(np.abs(ur.field() - result.T_C)) < 1e-8 * np.max(rise)
+    assert np.array_equal(mesh.points_m, points)  # inputs stay unchanged
