@@ -233,9 +233,11 @@ def _anderson(history: list, x: np.ndarray, g: np.ndarray) -> np.ndarray:
 def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     """Steady temperature field of ``prob`` on ``mesh``.
 
-    Film coefficients that depend on the surface temperature are iterated to a fixed point: each
-    iteration solves with h at the previous field, until the largest nodal change is below
-    ``prob.tolerance_K`` (or ``prob.max_iterations`` is reached; then ``converged`` is False).
+    Film coefficients that depend on the surface temperature are iterated to a fixed point
+    theta = G(theta), G the field solved with h evaluated at theta, accelerated by Anderson
+    mixing, until the largest nodal |G(x) - x| is below ``prob.tolerance_K`` (or
+    ``prob.max_iterations`` solves are spent; then ``converged`` is False).  The returned field is
+    G(x), solved to ``prob.linear_rtol`` with h(x); the heat balance and ``facet_h`` use that h.
 
     Parameters
     ----------
@@ -253,8 +255,7 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     t_assembly = time.perf_counter() - t0
 
     air = prob.air_C
-    # first guess of the surface temperature: 1 K above the air, so free convection is not zero
-    x = None
+    x = None  # the iterate at which h is evaluated; first guess: 1 K above the air (free convection > 0)
     h_conv, h_rad = op.film_coefficients(np.full(mesh.n_nodes, air + 1.0))
     solver = None
     cg_iterations, t_solve, t_robin = [], 0.0, 0.0
