@@ -81,7 +81,7 @@ def build_network(spec, dx_m: float, conductance_factor: float = 1.0) -> BenchNe
                     | {spec.seat_fixed_end_mm * mm, spec.seat_floating_start_mm * mm}
                     | {v * mm for n in ("nut1", "nut2") for v in getattr(spec, n).body_range_mm})
     if spec.table is not None:
-        breaks.append(rng["table"][0]); breaks.append(rng["table"][1])
+        breaks += list(rng["table"])
     bars, links, end_links = [], [], []
 
     # ---- screw: solid cylinder, the bearing seats at the ends

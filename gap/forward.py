@@ -11,6 +11,7 @@ the computed ones or, for the substitution of DESIGN 5, the measured ones.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections import OrderedDict
@@ -92,8 +93,6 @@ class ForwardModel:
     def _test_spec(self, t: TestPoint):
         s = self.spec
         op = s.operation
-        import dataclasses
-
         s = s.replace(operation=dataclasses.replace(op, rpm=t.rpm, ambient_C=t.ambient_C, heat_pad_W=t.heat_pad_W,
                                                     reference_temperature_C=self.T_ref_C))
         if t.nut_position_mm is not None:
