@@ -61,6 +61,10 @@ class EffectRow:
     rms_um_after: float
     rms_raw_before: float  # without the nuisance calibration
     rms_raw_after: float
+    heldout_rms_K_before: float
+    heldout_rms_K_after: float
+    heldout_rms_um_before: float
+    heldout_rms_um_after: float
     chi2: float
     converged: bool
 
@@ -259,9 +263,9 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         Je = Jfit[eid]
         c0 = P.calibrated(z0, all_idx, all_idx)
         ce = P.calibrated(ze, all_idx, all_idx, Je)
-        ho_before, ho_after = c0, ce
+        ho_before, ho_after, ho_idx = c0, ce, all_idx
         if heldout and len(campaign.tests) > 1:
-            hb, ha = [], []
+            hb, ha, hi = [], [], []
             for t in campaign.test_ids:
                 rest = campaign.without(t)
                 _, fl = fit_on([eid], camp=rest, x0=f.x, Jn=Je)
@@ -269,7 +273,10 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
                 zl = (P.predict(_to_effects(ps, fl.x)) - P.y) / P.sig
                 ha.append(P.calibrated(zl, tr, ev, Je))
                 hb.append(P.calibrated(z0, tr, ev))
-            ho_before, ho_after = np.concatenate(hb), np.concatenate(ha)
+                hi.append(ev)
+            ho_before, ho_after, ho_idx = np.concatenate(hb), np.concatenate(ha), np.concatenate(hi)
+        isT = ho_idx < nT
+        ho_sig = P.sig[ho_idx]
         sT, sU = P.sig[:nT], P.sig[nT:]
         rows.append(EffectRow(
             effect=eid,
@@ -281,6 +288,8 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
             rms_K_before=_rms(c0[:nT] * sT), rms_K_after=_rms(ce[:nT] * sT),
             rms_um_before=_rms(c0[nT:] * sU), rms_um_after=_rms(ce[nT:] * sU),
             rms_raw_before=_rms(z0), rms_raw_after=_rms(ze),
+            heldout_rms_K_before=_rms((ho_before * ho_sig)[isT]), heldout_rms_K_after=_rms((ho_after * ho_sig)[isT]),
+            heldout_rms_um_before=_rms((ho_before * ho_sig)[~isT]), heldout_rms_um_after=_rms((ho_after * ho_sig)[~isT]),
             chi2=f.chi2, converged=f.converged,
         ))
     timings["heldout"] = time.perf_counter() - t1

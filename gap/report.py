@@ -70,8 +70,9 @@ def answers(d: Diagnosis, campaign: Campaign) -> list[str]:
         f"**How far.** With `{top.effect}` the normalised residual RMS goes from {top.rms_before:.2f} to "
         f"{top.rms_after:.2f} on the fitted data ({top.rms_K_before:.3f} -> {top.rms_K_after:.3f} K, "
         f"{top.rms_um_before:.3f} -> {top.rms_um_after:.3f} um) and from {top.heldout_rms_before:.2f} to "
-        f"{top.heldout_rms_after:.2f} on held-out tests (leave one test out): the held-out gap shrinks by "
-        f"{100 * shrink:.0f} %."
+        f"{top.heldout_rms_after:.2f} on held-out tests (leave one test out; {top.heldout_rms_K_before:.3f} -> "
+        f"{top.heldout_rms_K_after:.3f} K, {top.heldout_rms_um_before:.3f} -> {top.heldout_rms_um_after:.3f} um): "
+        f"the held-out gap shrinks by {100 * shrink:.0f} %."
         + ("" if d.verdict in ("effect", "indistinguishable") else " (The effect is not significant; this is for reference.)")
     )
     return out
