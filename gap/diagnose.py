@@ -232,7 +232,7 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         def resid(x):
             return Wi((P.predict(_to_effects(ps, x), camp) - y) / sig)
 
-        start = [p.off if eid != "heat_partition" else spec.operation.heat_partition_nut for eid, p in ps] if x0 is None else x0
+        start = [fx.get(eid).off(spec)[p.name] for eid, p in ps] if x0 is None else x0
         return ps, fit_bounded(resid, start, [p.lower for _, p in ps], [p.upper for _, p in ps],
                                [p.scale for _, p in ps], scan=scan)
 
@@ -330,8 +330,8 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
             ps, fj = fit_on([top, e], x0=list(fA.x) + list(fB.x), Jn=Jfit[top])
             kA = len(fA.x)
             rho = float(np.max(np.abs(fj.corr[:kA, kA:])))
-            flat = bool(np.any(fj.std[:kA] > np.abs(fj.x[:kA] - np.array([p.off for _, p in ps[:kA]])))) and \
-                fj.bic > fA.bic - threshold
+            off = np.array([fx.get(eid).off(spec)[p.name] for eid, p in ps[:kA]])
+            flat = bool(np.any(fj.std[:kA] > np.abs(fj.x[:kA] - off))) and fj.bic > fA.bic - threshold
             if close or (rho > CORRELATED and fB.bic - fA.bic < threshold) or (flat and fB.bic - fA.bic < threshold):
                 twins.append((e, rho, close, flat))
         # the nuisance and discretisation scatter grow with the heat: judge the remaining residual
