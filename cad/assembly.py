@@ -33,8 +33,10 @@ def _revolved(profile_xr_mm) -> cq.Solid:
 
 
 def _table_solid(box: geo.Box) -> cq.Solid:
+    """Box minus the bore; the bore is revolved like the nut so both cylinders share their seam
+    (with makeCylinder's seam the shared face splits in two and HXT leaves slivers on it)."""
     block = cq.Solid.makeBox(box.x1 - box.x0, box.y1 - box.y0, box.z1 - box.z0, cq.Vector(box.x0, box.y0, box.z0))
-    bore = cq.Solid.makeCylinder(box.bore_radius, box.x1 - box.x0, cq.Vector(box.x0, 0, 0), cq.Vector(1, 0, 0))
+    bore = _revolved([(box.x0, 0.0), (box.x1, 0.0), (box.x1, box.bore_radius), (box.x0, box.bore_radius)])
     return block.cut(bore)
 
 

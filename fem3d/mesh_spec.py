@@ -144,24 +144,6 @@ def _size_field(spec, size: float, nut_size: float, caps) -> None:
     gmsh.option.setNumber("Mesh.MeshSizeMin", 0.0)
 
 
-#: above this many nodes the relocation pass is skipped (it costs ~25 s at 290k nodes on 2 cores)
-RELOCATE_MAX_NODES = 150_000
-
-
-def _relocate_if_affordable() -> None:
-    """Move interior nodes to remove slivers (gmsh "Relocate3D").
-
-    HXT plus gmsh's default optimiser leaves a few flat tets on curved internal faces (the
-    nut1/table cylinder): worst quality 0.0025 on the reference bench; one relocation pass lifts it
-    to 0.08 for about 1 s.
-    """
-    n = int(gmsh.model.mesh.getNodes()[0].size)
-    if n <= RELOCATE_MAX_NODES:
-        gmsh.model.mesh.optimize("Relocate3D")
-    else:
-        log.info("skipping the relocation pass (%d nodes > %d)", n, RELOCATE_MAX_NODES)
-
-
 def _classify(rules: RoleRules, vol_part: dict[int, str]):
     """Role -> surface tags, for every surface of the model."""
     roles: dict[str, list[int]] = {r: [] for r in rules.expected}
@@ -250,7 +232,6 @@ def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = No
         _size_field(spec, size, nut_size, _thin_annulus_caps(faces))
         t1 = time.perf_counter()
         g.generate(3)
-        _relocate_if_affordable()
         t2 = time.perf_counter()
         made_later = {f"{b}__{a}" for a, b in rules.conductance_pairs}  # by node duplication below
         raw = g.extract(part_vols, {r: t for r, t in roles.items() if r not in made_later})
