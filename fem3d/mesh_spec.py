@@ -203,7 +203,7 @@ def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = No
     nut_size_mm : float, optional
         element size over the nut pair and the screw under it [mm] (default ``spec.mesh.nut_size_mm``).
     assembly : cadquery.Assembly, optional
-        ``cad.build_assembly(spec)`` if already built (it must be the assembly of this spec).
+        ``cad.build_assembly(spec)`` if already built (the assembly of this spec, without the helix).
 
     Returns
     -------
