@@ -119,7 +119,7 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict):
     with clock.stage("cad"):
         assembly = _wrap("cad", cad.build_assembly, s)
     with clock.stage("mesh"):
-        mesh = _wrap("mesh", fmesh.mesh_spec, s)
+        mesh = _wrap("mesh", fmesh.mesh_spec, s, assembly=assembly)
 
     def write(folder: Path):
         cad.export_step(assembly, folder / "assembly.step")
