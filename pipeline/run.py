@@ -319,11 +319,11 @@ def run(spec, out: str | Path | None = None, *, cache_dir="default", force: bool
     summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
     result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits)
     if out is not None:
-        with clock.stage("outputs"):
-            with atomic_output_dir(out) as tmp:
+        with atomic_output_dir(out) as tmp:
+            with clock.stage("outputs"):
                 _wrap("outputs", write_outputs, result, tmp, step_path, msh_path, render)
-                summary["timings_s"] = {k: round(v, 4) for k, v in clock.timings.items()}
-                (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
+            summary["timings_s"] = {k: round(v, 4) for k, v in clock.timings.items()}
+            (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
         result.out = Path(out)
     return result
 
