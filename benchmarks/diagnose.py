@@ -34,7 +34,8 @@ def main(argv):
     s = spec_mod.load(ROOT / "examples" / "reference_bench.toml")
     eid, params = parse_assignment(argv[0] if argv else "contact_conductance=0.5")
     t0 = time.perf_counter()
-    camp = synthesize(s, {eid: params}, seed=42).campaign
+    # the truth runs on the same kind of model as the diagnosis, on a finer discretisation
+    camp = synthesize(s, {eid: params}, seed=42, backend=backend).campaign
     t_synth = time.perf_counter() - t0
     t0 = time.perf_counter()
     d = diagnose(s, camp, effect_ids=EFFECT_IDS, heldout=heldout, backend=backend)
