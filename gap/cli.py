@@ -125,7 +125,7 @@ def add_subcommands(sub) -> None:
     d.add_argument("--measured", required=True, help="measurement folder (DESIGN 4.1)")
     d.add_argument("--out", required=True, help="report folder (replaced atomically)")
     d.add_argument("--dx-mm", type=float, default=10.0, help="thermal cell size of the diagnosis model [mm]")
-    d.add_argument("--effects", help="comma-separated subset of the catalogue (default: all)")
+    d.add_argument("--effects", help="comma-separated subset of the catalogue (none given: all ten)")
     d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check")
     d.add_argument("--backend", choices=("reduced", "1d", "3d"), default="reduced",
                    help="forward model: reduced thermal-elastic network (fast), or the project's 1D/3D thermal + beam stages")
@@ -146,11 +146,11 @@ def add_subcommands(sub) -> None:
     s.set_defaults(func=cmd_synth)
 
     b = sub.add_parser("blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt)
-    b.add_argument("--spec", default=str(DEFAULT_SPEC))
+    b.add_argument("--spec", default=str(DEFAULT_SPEC), help="spec the trials run on")
     b.add_argument("--trials", type=int, default=3, help="trials per effect")
     b.add_argument("--null", type=int, default=6, help="null trials (no effect)")
     b.add_argument("--seed", type=int, default=0)
-    b.add_argument("--effects", help="comma-separated subset of the catalogue (default: all)")
+    b.add_argument("--effects", help="comma-separated subset of the catalogue (none given: all ten)")
     b.add_argument("--dx-mm", type=float, default=10.0)
     b.add_argument("--json", help="write the trials and figures to this file")
     b.set_defaults(func=cmd_blindtest)
