@@ -3,6 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# one BLAS thread: the solvers are sparse, and threaded BLAS reductions fight for 2 cores
+export OPENBLAS_NUM_THREADS ?= 1
+export MPLBACKEND ?= Agg
 
 .PHONY: run test install bench clean
 
