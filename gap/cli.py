@@ -80,7 +80,7 @@ def cmd_synth(args) -> int:
     for path, value in perturb.items():
         s.with_value(path, value)  # validate early: SpecError names the field
     r = synthesize(s, effects or None, seed=args.seed, perturb=perturb, noise_K=args.noise_K, noise_um=args.noise_um,
-                   jitter=not args.no_jitter)
+                   jitter=not args.no_jitter, backend=args.backend)
     with atomic_output_dir(args.out) as tmp:
         write_synth(tmp, r)
     if args.truth:
@@ -143,6 +143,8 @@ def add_subcommands(sub) -> None:
     s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K")
     s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um")
     s.add_argument("--no-jitter", action="store_true", help="keep the nuisance parameters at their nominal values")
+    s.add_argument("--backend", choices=("reduced", "1d", "3d"), default="reduced",
+                   help="truth model: reduced network on 2 mm cells, or the project's 1D/3D stages at half the spec's sizes")
     s.set_defaults(func=cmd_synth)
 
     b = sub.add_parser("blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt)
