@@ -223,3 +223,22 @@ def hamrock_brewe_approach_m(contact: PointContact, Q_N):
     E_prime = 2.0 / contact.eta_per_Pa
     Q = np.asarray(Q_N, dtype=float)
     return Fbar * (4.5 / (Ebar * R) * (Q / (math.pi * k * E_prime)) ** 2) ** (1.0 / 3.0)
+
+
+def nut_axial_constant(spec, nut: str, contact: BallContact | None = None) -> float:
+    """C in F_ax = C delta_ax^(3/2) for a rigid nut on a rigid screw [N / m^1.5].
+
+    Every ball of the nut sees the normal approach delta_n = delta_ax sin(alpha) cos(phi) and
+    carries Q = K delta_n^(3/2); their axial components add up to F_ax = N Q sin(alpha) cos(phi)
+    (reference eq. 3.17), so C = N K (sin(alpha) cos(phi))^(5/2), N the balls of ``nut``.
+
+    Parameters
+    ----------
+    spec : spec.Spec
+    nut : str, ``"nut1"`` or ``"nut2"``
+    contact : BallContact, optional (default ``ball_contact(spec)``)
+    """
+    if nut not in ("nut1", "nut2"):
+        raise BeamInputError(f"nut: got {nut!r}; allowed: 'nut1' or 'nut2'")
+    c = contact if contact is not None else ball_contact(spec)
+    return spec.balls_per_nut(nut) * c.K_N_per_m15 * c.axial_factor**2.5

@@ -1,6 +1,7 @@
 """Preloaded double nut on a screw with rigid-body Hertz contacts (reduced structural model).
 
-Nut i carries F_i = C_i max(delta_i, 0)^1.5 (:func:`gap.hertz.nut_axial_constant`).  A spacer
+Nut i carries F_i = C_i max(delta_i, 0)^1.5 (:func:`beam.hertz.nut_axial_constant`, the exact
+elliptic-integral contact, reference eq. 3.17).  A spacer
 preload sets delta_1 + delta_2 = I (the interference); the external axial force F on nut 1 is
 in equilibrium when F_1(s) - F_2(I - s) = F, s = delta_1.  At F = 0 with the nominal
 interference each nut carries the preload (the reference's "reference position with no load").

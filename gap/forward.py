@@ -19,10 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beam.hertz import nut_axial_constant
+
 from .bench_thermal import build_network
 from .double_nut import preload_approach_m, solve_double_nut
 from .effects import EffectInputs, effect_inputs
-from .hertz import nut_axial_constant
 from .measurements import Campaign, TestPoint
 from .nuisance import apply_nuisance
 from .thermal_network import unit_responses
@@ -82,6 +83,9 @@ class ForwardModel:
         self.dx_m = dx_mm * 1e-3
         self.T_ref_C = spec.operation.ref_temperature_C
         self._specs = {t.id: self._test_spec(t) for t in campaign.tests}
+        # nut axial constants C_i of the exact Hertz contact (beam.hertz), per test (no effect changes them
+        # but for the ``contact_stiffness`` factor)
+        self._C = {tid: (nut_axial_constant(s, "nut1"), nut_axial_constant(s, "nut2")) for tid, s in self._specs.items()}
         self._cache: OrderedDict = OrderedDict()
         self._cache_size = cache_size
         self.n_solves = 0
@@ -178,8 +182,7 @@ class ForwardModel:
         """Displacement nut 1 to screw at the sensor [um] for each load, and the nut forces [N]."""
         s = self._specs[t.id]
         mm = 1e-3
-        C1 = nut_axial_constant(s, "nut1") * eff.contact_factor
-        C2 = nut_axial_constant(s, "nut2") * eff.contact_factor
+        C1, C2 = (C * eff.contact_factor for C in self._C[t.id])
         Fp = s.preload.force_N * eff.preload_factor
         d01, d02 = preload_approach_m(C1, Fp), preload_approach_m(C2, Fp)
         c1 = 0.5 * sum(s.thread_range_mm("nut1")) * mm

@@ -112,3 +112,23 @@ def test_bad_curvature_difference_raises(F):
 def test_bad_conformity_raises():
     with pytest.raises(BeamInputError, match="conformity"):
         hertz.groove_curvatures(6e-3, 0.45, 40e-3, 0.78, 0.08, "screw")
+
+
+@pytest.mark.parametrize("nut", ["nut1", "nut2"])
+@pytest.mark.parametrize("delta_ax_m", [2e-6, 1.5e-5])
+def test_nut_axial_constant_against_ellipsoidal_pressure(bench, nut, delta_ax_m):
+    """F_ax = N Q sin(alpha) cos(phi) at delta_n = delta_ax sin(alpha) cos(phi) (eq. 3.17), Q from
+    the Johnson pressure integral with the approach split between the two series contacts so that
+    both carry the same load."""
+    ball = hertz.ball_contact(bench)
+    s = math.sin(math.radians(bench.contact.contact_angle_deg)) * math.cos(bench.lead_angle_rad)
+    dn = delta_ax_m * s
+    split = brentq(lambda f: johnson_load_N(ball.screw, f * dn) - johnson_load_N(ball.nut, (1 - f) * dn), 1e-3, 1 - 1e-3, xtol=1e-14)
+    Q = johnson_load_N(ball.screw, split * dn)
+    F_ax = bench.balls_per_nut(nut) * Q * s
+    assert hertz.nut_axial_constant(bench, nut) * delta_ax_m**1.5 == pytest.approx(F_ax, rel=1e-6)
+
+
+def test_nut_axial_constant_bad_nut_raises(bench):
+    with pytest.raises(BeamInputError, match="nut"):
+        hertz.nut_axial_constant(bench, "nut3")

@@ -7,14 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
-from scipy.special import ellipe, ellipk
 
 import spec as spec_mod
+from beam.hertz import nut_axial_constant
 from gap.bench_thermal import SOURCES, build_network
 from gap.double_nut import preload_approach_m, solve_double_nut
 from gap.forward import ForwardModel
-from gap.hertz import approach_coefficient, curvature_radii_m, nut_axial_constant
 from gap.synth import design_campaign
 from gap.thermal_network import Bar, Network, interval_weights, unit_responses
 
@@ -56,29 +54,6 @@ def test_no_heat_means_ambient_everywhere(bench):
     bn = build_network(bench, 0.01)
     u = unit_responses(bn.net, bn.loads)
     np.testing.assert_allclose(u.field({}, 31.5), 31.5)
-
-
-def _exact_hertz(Rx, Ry, Eeff):
-    """Elliptic-integral solution (Harris, Rolling Bearing Analysis, eqs. 6.26-6.41)."""
-    ar = Rx / Ry
-    target = (1 - ar) / (1 + ar)
-
-    def f(kk):
-        m = 1 - 1 / kk**2
-        return ((kk**2 + 1) * ellipe(m) - 2 * ellipk(m)) / ((kk**2 - 1) * ellipe(m)) - target
-
-    kk = brentq(f, 1 + 1e-9, 200.0)
-    m = 1 - 1 / kk**2
-    F, E = ellipk(m), ellipe(m)
-    R = 1 / (1 / Rx + 1 / Ry)
-    return F * (9 / (2 * E * R) / (math.pi * kk * Eeff) ** 2) ** (1 / 3)
-
-
-@pytest.mark.parametrize("conformity, concave", [(0.52, False), (0.54, False), (0.54, True), (0.56, True)])
-def test_hertz_fit_matches_elliptic_integrals(conformity, concave):
-    Rx, Ry = curvature_radii_m(6e-3, 40e-3, conformity, math.radians(45), concave)
-    Eeff = 210e9 / (1 - 0.09)
-    assert approach_coefficient(Rx, Ry, Eeff) == pytest.approx(_exact_hertz(Rx, Ry, Eeff), rel=0.03)
 
 
 def test_double_nut_rigid_closed_forms(bench):
