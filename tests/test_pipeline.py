@@ -180,3 +180,22 @@ def test_python_api_returns_tables(first_run):
     x_mm, T = res.profile("nut1")
     assert x_mm.shape == T.shape and np.all(np.diff(x_mm) > 0)
     assert res.beam["thermal"].converged and res.beam["isothermal"].converged
+
+
+@pytest.mark.parametrize("clip", ["x", "none"])
+def test_render_command_with_options(first_run, tmp_path, clip):
+    from PIL import Image
+
+    root, res, _ = first_run
+    png = tmp_path / f"view_{clip}.png"
+    lo, hi = float(res.T_C.min()), float(res.T_C.max())
+    code = main(["render", str(root / "out"), "--clip", clip, "--clim", f"{lo:.3f}", f"{(lo + hi) / 2:.3f}",
+                 "--size", "800", "500", "--output", str(png)])
+    assert code == 0
+    img = np.asarray(Image.open(png).convert("L"), dtype=float)
+    assert img.shape == (500, 800) and img.std() > 10
+
+
+def test_render_without_a_run_exits_2(tmp_path, capsys):
+    assert main(["render", str(tmp_path)]) == 2
+    assert "temperature.vtu" in capsys.readouterr().err
