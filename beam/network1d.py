@@ -11,7 +11,13 @@ Point faces (end faces, shoulders) add h A at one node.  A thermal connection be
 (nut bore to screw, reference section 4.1 "thermal connections") with conductance G' [W/(m K)] per
 unit length couples coincident nodes with the consistent matrix G' L / 6 [[2, 1], [1, 2]] in the
 pattern [[+, -], [-, +]], so the heat leaving one bar arrives in the other.  Bonded bar ends share
-one unknown.  h may depend on temperature (free convection, radiation): a fixed point on h.
+one unknown.  h may depend on temperature (free convection, radiation): a fixed point on h
+(:func:`solve_network`).  For fixed h the system (K + H) theta = R_Q, theta = T - T_air, is linear
+in the sources, so theta = sum_s Q_s u_s with u_s the response to one watt of source s
+(superposition): :func:`assemble` builds the bars, links and faces once, :func:`linear_operator`
+freezes h at a given state, and :func:`unit_responses` solves once for all unit sources, after
+which a new set of source powers or a new ambient costs a matrix-vector product
+(:meth:`UnitResponses.field`).
 """
 
 from __future__ import annotations
@@ -126,9 +132,131 @@ def _lumped_pair(L, g):
     return g * L / 3.0, g * L / 6.0
 
 
-def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None, tol_K=1e-6, max_iterations=30) -> NetworkResult:
-    """Assemble and solve; iterate h(T) to a fixed point.  See the module docstring."""
-    bars = list(bars)
+class _Triplets:
+    """COO triplets of a symmetric sparse matrix, assembled in 2x2 blocks on a dof map."""
+
+    def __init__(self, dof):
+        self.dof = dof
+        self.rows, self.cols, self.vals = [], [], []
+
+    def pairs(self, i, j, d, o):
+        """Add symmetric 2x2 blocks [[d, o], [o, d]] on node pairs (i, j) (arrays)."""
+        dof = self.dof
+        self.rows.extend([dof[i], dof[j], dof[i], dof[j]])
+        self.cols.extend([dof[i], dof[j], dof[j], dof[i]])
+        self.vals.extend([d, d, o, o])
+
+    def block(self, p0, p1, q0, q1, d, o):
+        """Add [[d, o], [o, d]] with rows (p0, p1) and columns (q0, q1)."""
+        dof = self.dof
+        self.rows.extend([dof[p0], dof[p1], dof[p0], dof[p1]])
+        self.cols.extend([dof[q0], dof[q1], dof[q1], dof[q0]])
+        self.vals.extend([d, d, o, o])
+
+    def diag(self, i, g):
+        self.rows.append(self.dof[i]), self.cols.append(self.dof[i]), self.vals.append(g)
+
+    def matrix(self, n):
+        if not self.vals:
+            return sp.csr_matrix((n, n))
+        return sp.csr_matrix((np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))), shape=(n, n))
+
+
+@dataclass(frozen=True)
+class Assembly:
+    """Bars, links and faces of a network on its unknowns; h-independent parts assembled.
+
+    Attributes
+    ----------
+    bars : tuple of Bar
+    faces : tuple of Face
+    n : int, number of unknowns (bonded nodes share one)
+    offsets : dict bar -> index of its first node in the node numbering
+    dof : ndarray (n_nodes,), unknown of every node
+    K_cond : csr_matrix (n, n), conduction and thermal connections [W/K]
+    face_geometry : tuple of (Face, node indices, element lengths or None, perimeters or None)
+    """
+
+    bars: tuple
+    faces: tuple
+    n: int
+    offsets: dict
+    dof: np.ndarray
+    K_cond: sp.csr_matrix
+    face_geometry: tuple
+
+    def bar(self, name: str) -> Bar:
+        for b in self.bars:
+            if b.name == name:
+                return b
+        raise BeamInputError(f"bar: got {name!r}; allowed: {[b.name for b in self.bars]}")
+
+    def node_at(self, bar: str, x: float) -> int:
+        """Node index (not unknown) of ``bar`` at ``x`` [m]; raises when x is not a node."""
+        xb = self.bar(bar).x_m
+        i = int(np.argmin(np.abs(xb - x)))
+        if abs(xb[i] - x) > TOL_X:
+            raise BeamInputError(f"bar {bar!r}: x = {x!r} m is not a node")
+        return self.offsets[bar] + i
+
+    def bar_dofs(self, bar: str) -> np.ndarray:
+        """Unknowns of the nodes of ``bar``, shape (n_i,)."""
+        o = self.offsets[bar]
+        return self.dof[o : o + len(self.bar(bar).x_m)]
+
+    def source_vector(self, s) -> np.ndarray:
+        """Nodal heat input {R_Q} of one LineSource (eq. 4.17) or PointSource, shape (n,) [W]."""
+        R = np.zeros(self.n)
+        if isinstance(s, PointSource):
+            R[self.dof[self.node_at(s.bar, s.x_m)]] += s.power_W
+            return R
+        x = self.bar(s.bar).x_m
+        sel = np.flatnonzero((x[:-1] >= s.x0_m - TOL_X) & (x[1:] <= s.x1_m + TOL_X))
+        if s.power_W != 0 and sel.size == 0:
+            raise BeamInputError(f"source {s.name!r}: range {s.x0_m}..{s.x1_m} m holds no element of {s.bar!r}")
+        L = np.diff(x)[sel]
+        q = s.power_W / L.sum() if sel.size else 0.0
+        o = self.offsets[s.bar]
+        np.add.at(R, self.dof[o + sel], 0.5 * q * L)
+        np.add.at(R, self.dof[o + sel + 1], 0.5 * q * L)
+        return R
+
+    def face_matrix(self, T, h_rad=None):
+        """[H] of every face at the state ``T`` (shape (n,) [C]) (eqs. 4.15, 4.16).
+
+        Returns
+        -------
+        H : csr_matrix (n, n) [W/K]; H @ 1 is each unknown's conductance to the air, so
+            {R_H} = T_air H @ 1
+        per_face : list of (Face, node indices, conductances): element h P L (lateral) or h A (point)
+        """
+        trip, per_face = _Triplets(self.dof), []
+        dof = self.dof
+        for f, i, L, P in self.face_geometry:
+            if f.kind == "lateral":
+                Te = 0.5 * (T[dof[i]] + T[dof[i + 1]])
+                area = P * L
+                Tm = float(np.sum(Te * area) / np.sum(area))
+                h = (f.h(Tm) if callable(f.h) else float(f.h)) * np.ones_like(Te)
+                if f.emissivity > 0 and h_rad is not None:
+                    h = h + f.emissivity * h_rad(Te)
+                d, o = _lumped_pair(L, h * P)
+                trip.pairs(i, i + 1, d, o)
+                per_face.append((f, i, h * P * L))
+            else:
+                Tn = T[dof[i]]
+                h = (f.h(float(Tn[0])) if callable(f.h) else float(f.h))
+                if f.emissivity > 0 and h_rad is not None:
+                    h = h + f.emissivity * float(h_rad(Tn)[0])
+                g = np.array([h * f.area_m2])
+                trip.diag(i, g)
+                per_face.append((f, i, g))
+        return trip.matrix(self.n), per_face
+
+
+def assemble(bars, faces=(), links=()) -> Assembly:
+    """Number the unknowns and assemble conduction [K] (eq. 4.14) and the thermal connections."""
+    bars = tuple(bars)
     names = [b.name for b in bars]
     if len(set(names)) != len(names):
         raise BeamInputError(f"bars: duplicate names {names}")
@@ -139,6 +267,13 @@ def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None
         off[b.name] = n_nodes
         n_nodes += len(b.x_m)
     by = {b.name: b for b in bars}
+    for lk in links:
+        for nm in (lk.a, lk.b):
+            if nm not in by:
+                raise BeamInputError(f"link {lk.a!r}-{lk.b!r}: bar {nm!r} unknown; allowed: {names}")
+    for f in faces:
+        if f.bar not in by:
+            raise BeamInputError(f"face {f.name!r}: bar {f.bar!r} unknown; allowed: {names}")
 
     def node_at(bar, x):
         i = int(np.argmin(np.abs(by[bar].x_m - x)))
@@ -161,30 +296,17 @@ def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None
     roots, dof = np.unique(owner, return_inverse=True)
     n = len(roots)
 
-    rows, cols, vals = [], [], []
-
-    def add_pairs(i, j, d, o):
-        """Add symmetric 2x2 blocks [[d, o], [o, d]] on node pairs (i, j) (arrays)."""
-        rows.extend([dof[i], dof[j], dof[i], dof[j]])
-        cols.extend([dof[i], dof[j], dof[j], dof[i]])
-        vals.extend([d, d, o, o])
-
-    def add_block(p0, p1, q0, q1, d, o):
-        """Add [[d, o], [o, d]] with rows (p0, p1) and columns (q0, q1)."""
-        rows.extend([dof[p0], dof[p1], dof[p0], dof[p1]])
-        cols.extend([dof[q0], dof[q1], dof[q1], dof[q0]])
-        vals.extend([d, d, o, o])
-
+    trip = _Triplets(dof)
     for b in bars:
         i = off[b.name] + np.arange(len(b.x_m) - 1)
         g = b.k_W_per_mK * b.area_m2 / np.diff(b.x_m)
-        add_pairs(i, i + 1, g, -g)
+        trip.pairs(i, i + 1, g, -g)
     for lk in links:
         if lk.bonded:
             continue
         if lk.G_point > 0:
             i, j = np.array([node_at(lk.a, lk.x0_m)]), np.array([node_at(lk.b, lk.x0_m)])
-            add_pairs(i, j, np.array([lk.G_point]), np.array([-lk.G_point]))
+            trip.pairs(i, j, np.array([lk.G_point]), np.array([-lk.G_point]))
             continue
         xa = by[lk.a].x_m
         sel = np.flatnonzero((xa[:-1] >= lk.x0_m - TOL_X) & (xa[1:] <= lk.x1_m + TOL_X))
@@ -194,30 +316,12 @@ def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None
         d, o = _lumped_pair(L, lk.G_per_m)
         # energy of G' (T_a - T_b)^2 / 2 with T_a - T_b linear on the element: +M on a-a and b-b,
         # -M on a-b and b-a, M = G' L / 6 [[2, 1], [1, 2]]
-        add_pairs(ia, ia + 1, d, o)
-        add_pairs(ib, jb, d, o)
-        add_block(ia, ia + 1, ib, jb, -d, -o)
-        add_block(ib, jb, ia, ia + 1, -d, -o)
-    K_cond = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+        trip.pairs(ia, ia + 1, d, o)
+        trip.pairs(ib, jb, d, o)
+        trip.block(ia, ia + 1, ib, jb, -d, -o)
+        trip.block(ib, jb, ia, ia + 1, -d, -o)
+    K_cond = trip.matrix(n)
 
-    R_src = np.zeros(n)
-    src_W = {}
-    for s in sources:
-        if isinstance(s, PointSource):
-            R_src[dof[node_at(s.bar, s.x_m)]] += s.power_W
-            src_W[s.name] = src_W.get(s.name, 0.0) + float(s.power_W)
-            continue
-        x = by[s.bar].x_m
-        sel = np.flatnonzero((x[:-1] >= s.x0_m - TOL_X) & (x[1:] <= s.x1_m + TOL_X))
-        if s.power_W != 0 and sel.size == 0:
-            raise BeamInputError(f"source {s.name!r}: range {s.x0_m}..{s.x1_m} m holds no element of {s.bar!r}")
-        L = np.diff(x)[sel]
-        q = s.power_W / L.sum() if sel.size else 0.0
-        np.add.at(R_src, dof[off[s.bar] + sel], 0.5 * q * L)
-        np.add.at(R_src, dof[off[s.bar] + sel + 1], 0.5 * q * L)
-        src_W[s.name] = src_W.get(s.name, 0.0) + float(s.power_W)
-
-    # faces: element/node sets once
     fgeo = []
     for f in faces:
         if f.kind == "lateral":
@@ -230,44 +334,11 @@ def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None
             fgeo.append((f, np.array([off[f.bar] + f.node]), None, None))
         else:
             raise BeamInputError(f"face {f.name!r}: kind {f.kind!r}; allowed: 'lateral', 'point'")
+    return Assembly(bars, tuple(faces), n, off, dof, K_cond, tuple(fgeo))
 
-    T = np.full(n, float(T_air_C))
-    change, it, converged = np.inf, 0, False
-    for it in range(1, max_iterations + 1):
-        rows, cols, vals, R = [], [], [], R_src.copy()
-        per_face = []
-        for f, i, L, P in fgeo:
-            if f.kind == "lateral":
-                Te = 0.5 * (T[dof[i]] + T[dof[i + 1]])
-                area = P * L
-                Tm = float(np.sum(Te * area) / np.sum(area))
-                h = (f.h(Tm) if callable(f.h) else float(f.h)) * np.ones_like(Te)
-                if f.emissivity > 0 and h_rad is not None:
-                    h = h + f.emissivity * h_rad(Te)
-                d, o = _lumped_pair(L, h * P)
-                add_pairs(i, i + 1, d, o)
-                np.add.at(R, dof[i], 0.5 * h * P * L * T_air_C)
-                np.add.at(R, dof[i + 1], 0.5 * h * P * L * T_air_C)
-                per_face.append((f, i, h * P * L))
-            else:
-                Tn = T[dof[i]]
-                h = (f.h(float(Tn[0])) if callable(f.h) else float(f.h))
-                if f.emissivity > 0 and h_rad is not None:
-                    h = h + f.emissivity * float(h_rad(Tn)[0])
-                g = np.array([h * f.area_m2])
-                rows.append(dof[i]), cols.append(dof[i]), vals.append(g)
-                R[dof[i]] += g * T_air_C
-                per_face.append((f, i, g))
-        H = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)) if vals else sp.csr_matrix((n, n))
-        A = (K_cond + H).tocsc()
-        T_new = spla.spsolve(A, R)
-        change = float(np.max(np.abs(T_new - T)))
-        T = T_new
-        if change <= tol_K:
-            converged = True
-            break
 
-    losses = {}
+def _face_losses(asm: Assembly, per_face, T, T_air_C) -> dict:
+    dof, losses = asm.dof, {}
     for f, i, w in per_face:
         if f.kind == "lateral":
             # integral of h P (T - T_air) over linear T: h P L (T_i + T_j) / 2 - h P L T_air
@@ -275,12 +346,132 @@ def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None
         else:
             loss = float(np.sum(w * (T[dof[i]] - T_air_C)))
         losses[f.name] = losses.get(f.name, 0.0) + loss
+    return losses
+
+
+def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None, tol_K=1e-6, max_iterations=30) -> NetworkResult:
+    """Assemble and solve; iterate h(T) to a fixed point.  See the module docstring."""
+    asm = assemble(bars, faces, links)
+    n = asm.n
+    R_src = np.zeros(n)
+    src_W = {}
+    for s in sources:
+        R_src += asm.source_vector(s)
+        src_W[s.name] = src_W.get(s.name, 0.0) + float(s.power_W)
+
+    T = np.full(n, float(T_air_C))
+    change, it, converged = np.inf, 0, False
+    per_face = []
+    for it in range(1, max_iterations + 1):
+        H, per_face = asm.face_matrix(T, h_rad)
+        R = R_src + T_air_C * np.asarray(H.sum(axis=1)).ravel()
+        A = (asm.K_cond + H).tocsc()
+        T_new = spla.spsolve(A, R)
+        change = float(np.max(np.abs(T_new - T)))
+        T = T_new
+        if change <= tol_K:
+            converged = True
+            break
+
+    losses = _face_losses(asm, per_face, T, T_air_C)
     q_in = sum(src_W.values())
     q_out = sum(losses.values())
     mismatch = abs(q_in - q_out) / q_in if q_in > 0 else abs(q_out)
-    T_nodes = T[dof]
+    T_nodes = T[asm.dof]
     return NetworkResult(
         converged, it, change,
-        {b.name: T_nodes[off[b.name] : off[b.name] + len(b.x_m)] for b in bars},
-        {b.name: b.x_m for b in bars}, src_W, losses, mismatch,
+        {b.name: T_nodes[asm.offsets[b.name] : asm.offsets[b.name] + len(b.x_m)] for b in asm.bars},
+        {b.name: b.x_m for b in asm.bars}, src_W, losses, mismatch,
     )
+
+
+@dataclass(frozen=True)
+class LinearNetwork:
+    """The network with h frozen at one state: (K + H) theta = R_Q, theta = T - T_air.
+
+    Attributes
+    ----------
+    assembly : Assembly
+    operator : csc_matrix (n, n), K + H [W/K]
+    to_air_W_per_K : ndarray (n,), conductance of each unknown to the air (H @ 1) [W/K]
+    state_C : ndarray (n,), the temperatures at which h was evaluated [C]
+    """
+
+    assembly: Assembly
+    operator: sp.csc_matrix
+    to_air_W_per_K: np.ndarray
+    state_C: np.ndarray
+
+
+def linear_operator(bars, faces=(), links=(), state_C=20.0, h_rad=None) -> LinearNetwork:
+    """Freeze h (convection callables and radiation) at ``state_C`` and assemble K + H.
+
+    Parameters
+    ----------
+    bars, faces, links : as for :func:`solve_network`, or ``bars`` an :class:`Assembly`
+    state_C : float or ndarray (n,)
+        temperature(s) at which the face coefficients are evaluated [C] (a uniform nominal
+        surface temperature, or a converged state of :func:`solve_network`).
+    h_rad : callable T_C -> h [W/(m2 K)] for emissivity 1, optional
+    """
+    asm = bars if isinstance(bars, Assembly) else assemble(bars, faces, links)
+    T = np.broadcast_to(np.asarray(state_C, dtype=float), (asm.n,)).copy()
+    H, _ = asm.face_matrix(T, h_rad)
+    to_air = np.asarray(H.sum(axis=1)).ravel()
+    return LinearNetwork(asm, (asm.K_cond + H).tocsc(), to_air, T)
+
+
+@dataclass(frozen=True)
+class UnitResponses:
+    """theta per watt of each named source, and the air conductances.
+
+    Attributes
+    ----------
+    names : tuple of str, the sources
+    theta_K_per_W : ndarray (n, n_sources), rise of every unknown per watt of each source [K/W]
+    to_air_W_per_K : ndarray (n,) [W/K]
+    residual : float, largest relative residual ||A u - b|| / ||b|| of the solves
+    assembly : Assembly (maps unknowns to bars and nodes)
+    """
+
+    names: tuple
+    theta_K_per_W: np.ndarray
+    to_air_W_per_K: np.ndarray
+    residual: float
+    assembly: Assembly
+
+    def theta(self, sources_W: dict) -> np.ndarray:
+        """sum_s Q_s u_s, shape (n,) [K] (superposition); unnamed sources are off."""
+        unknown = set(sources_W) - set(self.names)
+        if unknown:
+            raise BeamInputError(f"sources: {sorted(unknown)} unknown; allowed: {list(self.names)}")
+        q = np.array([float(sources_W.get(n, 0.0)) for n in self.names])
+        return self.theta_K_per_W @ q
+
+    def field(self, sources_W: dict, ambient_C: float) -> dict:
+        """T = T_air + sum_s Q_s u_s per bar: bar -> nodal temperatures, shape (n_i,) [C]."""
+        T = ambient_C + self.theta(sources_W)
+        return {b.name: T[self.assembly.bar_dofs(b.name)] for b in self.assembly.bars}
+
+
+def unit_responses(lin: LinearNetwork, sources) -> UnitResponses:
+    """Solve (K + H) u_s = R_Q(s) / P_s once for all sources (one factorisation).
+
+    ``sources`` are LineSource / PointSource with a non-zero ``power_W`` (the response is per
+    watt, so any power gives the same u_s); several entries of one name add up.
+    """
+    asm = lin.assembly
+    cols, names = {}, []
+    for s in sources:
+        if s.power_W == 0:
+            raise BeamInputError(f"source {s.name!r}: power_W = 0; allowed: non-zero (responses are per watt)")
+        if s.name not in cols:
+            names.append(s.name)
+            cols[s.name] = np.zeros(asm.n)
+        cols[s.name] = cols[s.name] + asm.source_vector(s) / s.power_W
+    if not names:
+        raise BeamInputError("sources: empty; allowed: at least one source")
+    B = np.column_stack([cols[n] for n in names])
+    U = spla.splu(lin.operator).solve(B)
+    res = np.linalg.norm(lin.operator @ U - B, axis=0) / np.maximum(np.linalg.norm(B, axis=0), 1e-300)
+    return UnitResponses(tuple(names), U, lin.to_air_W_per_K, float(res.max()), asm)

@@ -1,7 +1,9 @@
 """The reference's own 1D thermal model (section 4.3) as the fast path beside 3D + reduce.
 
 Every part is a bar along x on the beam stations (screw, nuts, spacer, and the table and bearing
-housings when the spec has them), solved with :func:`beam.network1d.solve_network`:
+housings when the spec has them), built by :func:`part_network` on any station grid (the gap
+diagnosis's reduced model uses it with h frozen, :mod:`gap.bench_thermal`) and solved with
+:func:`beam.network1d.solve_network`:
 
 - conduction along each part (eq. 4.4, steady);
 - convection and linearised radiation from the exposed surfaces as [H] (eqs. 4.15, 4.16): the
@@ -58,6 +60,26 @@ class Thermal1DResult:
     heat_balance: dict
 
 
+@dataclass(frozen=True)
+class PartNetwork:
+    """The parts as a bar network (reference section 4.3), before sources.
+
+    Attributes
+    ----------
+    bars : dict part -> :class:`beam.network1d.Bar`
+    faces : tuple of :class:`beam.network1d.Face` (h callables of the mean surface temperature)
+    links : tuple of :class:`beam.network1d.Link`
+    places : dict source name -> (bar, x0_m, x1_m): where each named heat source of DESIGN 3.2
+        (``nut1_raceway``, ``nut2_raceway``, ``screw_band``, ``heat_pad`` with a table,
+        ``table_heat``, ``bearing_fixed``, ``bearing_floating``) is spread uniformly
+    """
+
+    bars: dict
+    faces: tuple
+    links: tuple
+    places: dict
+
+
 def _annulus(d_in_m, d_out_m):
     return math.pi / 4.0 * (d_out_m**2 - d_in_m**2)
 
@@ -108,52 +130,33 @@ def _section_m(spec, part, x_m):
     d_seat = 1e-3 * (spec.screw.bearing_seat_diameter_mm or spec.screw.outer_diameter_mm)
     return np.full(len(mid_mm), _annulus(d_seat, 1e-3 * h.outer_diameter_mm)), np.full(len(mid_mm), 1e-3 * h.outer_diameter_mm)
 
-
-def solve(
-    spec,
-    layout: BeamLayout | None = None,
-    ball_normal_load_N=None,
-    *,
-    heat_partition_nut: float | None = None,
-    nut_screw_conductance_factor: float = 1.0,
-    convection_factor: float = 1.0,
-    table_heat_W: float = 0.0,
-    bearing_heat_W: float = 0.0,
-    ambient_offset_K: float = 0.0,
-) -> Thermal1DResult:
-    """Steady 1D temperatures of the spec's parts at the beam layout nodes.
+def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, convection_factor: float = 1.0) -> PartNetwork:
+    """Bars, convecting faces and thermal connections of the spec's parts on the stations ``grid_m``.
 
     Parameters
     ----------
     spec : spec.Spec
-    layout : BeamLayout, optional (default ``beam.layout(spec)``)
-    ball_normal_load_N : mapping nut -> ball normal loads [N], optional
-        for F_n in eq. 3.6 and the nuts' heat shares; None uses the preload state
-    heat_partition_nut, nut_screw_conductance_factor, convection_factor, table_heat_W,
-    bearing_heat_W, ambient_offset_K :
-        the thermal effects of the gap diagnosis (DESIGN 5), same meaning as in
-        :class:`fem3d.problem.ThermalProblem`; neutral values leave the spec's model.
-    """
-    for name, v, lo in (
-        ("nut_screw_conductance_factor", nut_screw_conductance_factor, 0.0),
-        ("convection_factor", convection_factor, 0.0),
-        ("table_heat_W", table_heat_W, 0.0),
-        ("bearing_heat_W", bearing_heat_W, 0.0),
-    ):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= lo):
-            raise BeamInputError(f"{name}: got {v!r}; allowed: a finite number >= {lo}")
-    if not (isinstance(ambient_offset_K, (int, float)) and math.isfinite(ambient_offset_K)):
-        raise BeamInputError(f"ambient_offset_K: got {ambient_offset_K!r}; allowed: a finite number")
-    share_nut = spec.operation.heat_partition_nut if heat_partition_nut is None else heat_partition_nut
-    if not (isinstance(share_nut, (int, float)) and 0.0 <= share_nut <= 1.0):
-        raise BeamInputError(f"heat_partition_nut: got {share_nut!r}; allowed: 0..1")
+    grid_m : ndarray, shape (n,)
+        ascending stations along x [m]; each part's bar takes the stations within its range, so
+        the grid must hold every part's ends (and the nut-1 flange's back face, the seat ends).
+    nut_screw_conductance_factor, convection_factor : float
+        multiply h_c and every convection coefficient (effects of DESIGN 5).
 
-    lay = layout if layout is not None else make_layout(spec)
+    Returns
+    -------
+    PartNetwork
+        with h as callables h(T_mean_C) (free convection) for :func:`beam.network1d.solve_network`
+        or :func:`beam.network1d.linear_operator`, and the places of the named heat sources.
+    """
+    for name, v in (("nut_screw_conductance_factor", nut_screw_conductance_factor), ("convection_factor", convection_factor)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+            raise BeamInputError(f"{name}: got {v!r}; allowed: a finite number >= 0")
     th = spec.thermal
-    T_air = spec.operation.ambient_C + ambient_offset_K
-    grid = _grid(spec, lay)
+    grid = np.asarray(grid_m, dtype=float)
+    if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
+        raise BeamInputError(f"grid_m: got shape {grid.shape}; allowed: at least two ascending stations [m]")
     parts = [p for p in spec.parts]
-    bars, faces, links, sources = {}, [], [], []
+    bars, faces, links = {}, [], []
     rng = {p: 1e-3 * np.asarray(spec.part_range_mm(p)) for p in parts}
     D_out = {}
     for p in parts:
@@ -291,35 +294,92 @@ def solve(
                 R += 1.0 / (th.bearing_screw_conductance_W_per_m2K * 2.0 * math.pi * r_i)
             links.append(Link(bname, "screw", rng[bname][0], rng[bname][1], G_per_m=1.0 / R))
 
+
+    # ---------------------------------------------------------------- places of the named sources
+    places = {f"{n}_raceway": (n, rng[n][0], rng[n][1]) for n in NUTS}
+    band = 1e-3 * np.asarray(spec.working_band_mm)
+    places["screw_band"] = ("screw", band[0], band[1])
+    if spec.table is not None:
+        places["heat_pad"] = ("table", rng["table"][0], rng["table"][1])
+    a, b = rng["table"] if spec.table is not None else 1e-3 * np.asarray(spec.nut1.body_range_mm)
+    places["table_heat"] = ("nut1", a, b)
+    xs = bars["screw"].x_m
+    seats = {"bearing_fixed": (0.0, 1e-3 * spec.seat_fixed_end_mm), "bearing_floating": (1e-3 * spec.seat_floating_start_mm, 1e-3 * spec.screw.length_mm)}
+    for bname in ("bearing_fixed", "bearing_floating"):
+        if bname in bars:
+            places[bname] = (bname, rng[bname][0], rng[bname][1])
+        else:
+            a, b = seats[bname]
+            if b - a <= 0:
+                a, b = (xs[0], xs[1]) if bname == "bearing_fixed" else (xs[-2], xs[-1])
+            places[bname] = ("screw", a, b)
+    return PartNetwork(bars, tuple(faces), tuple(links), places)
+
+
+def solve(
+    spec,
+    layout: BeamLayout | None = None,
+    ball_normal_load_N=None,
+    *,
+    heat_partition_nut: float | None = None,
+    nut_screw_conductance_factor: float = 1.0,
+    convection_factor: float = 1.0,
+    table_heat_W: float = 0.0,
+    bearing_heat_W: float = 0.0,
+    ambient_offset_K: float = 0.0,
+) -> Thermal1DResult:
+    """Steady 1D temperatures of the spec's parts at the beam layout nodes.
+
+    Parameters
+    ----------
+    spec : spec.Spec
+    layout : BeamLayout, optional (default ``beam.layout(spec)``)
+    ball_normal_load_N : mapping nut -> ball normal loads [N], optional
+        for F_n in eq. 3.6 and the nuts' heat shares; None uses the preload state
+    heat_partition_nut, nut_screw_conductance_factor, convection_factor, table_heat_W,
+    bearing_heat_W, ambient_offset_K :
+        the thermal effects of the gap diagnosis (DESIGN 5), same meaning as in
+        :class:`fem3d.problem.ThermalProblem`; neutral values leave the spec's model.
+    """
+    for name, v, lo in (
+        ("nut_screw_conductance_factor", nut_screw_conductance_factor, 0.0),
+        ("convection_factor", convection_factor, 0.0),
+        ("table_heat_W", table_heat_W, 0.0),
+        ("bearing_heat_W", bearing_heat_W, 0.0),
+    ):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= lo):
+            raise BeamInputError(f"{name}: got {v!r}; allowed: a finite number >= {lo}")
+    if not (isinstance(ambient_offset_K, (int, float)) and math.isfinite(ambient_offset_K)):
+        raise BeamInputError(f"ambient_offset_K: got {ambient_offset_K!r}; allowed: a finite number")
+    share_nut = spec.operation.heat_partition_nut if heat_partition_nut is None else heat_partition_nut
+    if not (isinstance(share_nut, (int, float)) and 0.0 <= share_nut <= 1.0):
+        raise BeamInputError(f"heat_partition_nut: got {share_nut!r}; allowed: 0..1")
+
+    lay = layout if layout is not None else make_layout(spec)
+    T_air = spec.operation.ambient_C + ambient_offset_K
+    net = part_network(spec, _grid(spec, lay), nut_screw_conductance_factor=nut_screw_conductance_factor,
+                       convection_factor=convection_factor)
+    th, bars, parts, pl = spec.thermal, net.bars, list(net.bars), net.places
+    sources = []
     # ---------------------------------------------------------------- sources
     Q_ns, share = fsrc.friction_heat_W(spec, ball_normal_load_N)
     Q_n = share_nut * Q_ns
     for n in NUTS:
-        sources.append(LineSource(f"{n}_raceway", n, rng[n][0], rng[n][1], Q_n * share[n]))
-    band = 1e-3 * np.asarray(spec.working_band_mm)
-    sources.append(LineSource("screw_band", "screw", band[0], band[1], Q_ns - Q_n))
+        sources.append(LineSource(f"{n}_raceway", *pl[f"{n}_raceway"], Q_n * share[n]))
+    sources.append(LineSource("screw_band", *pl["screw_band"], Q_ns - Q_n))
     if spec.operation.heat_pad_W > 0:
         if spec.table is None:
             raise BeamInputError("operation.heat_pad_W: > 0 without a table; allowed: 0 unless the spec has a table")
-        sources.append(LineSource("heat_pad", "table", rng["table"][0], rng["table"][1], spec.operation.heat_pad_W))
+        sources.append(LineSource("heat_pad", *pl["heat_pad"], spec.operation.heat_pad_W))
     if table_heat_W > 0:
-        a, b = rng["table"] if spec.table is not None else 1e-3 * np.asarray(spec.nut1.body_range_mm)
-        sources.append(LineSource("table_heat", "nut1", a, b, table_heat_W))
-    seats = {"bearing_fixed": (0.0, 1e-3 * spec.seat_fixed_end_mm), "bearing_floating": (1e-3 * spec.seat_floating_start_mm, 1e-3 * spec.screw.length_mm)}
+        sources.append(LineSource("table_heat", *pl["table_heat"], table_heat_W))
     for bname, own in (("bearing_fixed", spec.operation.bearing_heat_fixed_W), ("bearing_floating", spec.operation.bearing_heat_floating_W)):
         P = own + 0.5 * bearing_heat_W
-        if P <= 0:
-            continue
-        if bname in bars:
-            sources.append(LineSource(bname, bname, rng[bname][0], rng[bname][1], P))
-        else:
-            a, b = seats[bname]
-            if b - a <= 0:
-                a, b = (0.0, lay.nodes_x_m["screw"][1]) if bname == "bearing_fixed" else (lay.nodes_x_m["screw"][-2], lay.nodes_x_m["screw"][-1])
-            sources.append(LineSource(bname, "screw", a, b, P))
+        if P > 0:
+            sources.append(LineSource(bname, *pl[bname], P))
 
     res = solve_network(
-        list(bars.values()), faces, links, sources, T_air_C=T_air,
+        list(bars.values()), net.faces, net.links, sources, T_air_C=T_air,
         h_rad=lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air),
         tol_K=th.tolerance_K, max_iterations=th.max_iterations,
     )

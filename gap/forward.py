@@ -21,12 +21,11 @@ import numpy as np
 
 from beam.hertz import nut_axial_constant
 
-from .bench_thermal import build_network
+from .bench_thermal import build_responses
 from .double_nut import preload_approach_m, solve_double_nut
 from .effects import EffectInputs, effect_inputs
 from .measurements import Campaign, TestPoint
 from .nuisance import apply_nuisance
-from .thermal_network import unit_responses
 
 log = logging.getLogger(__name__)
 
@@ -140,14 +139,12 @@ class ForwardModel:
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
-        s = self._specs[test_id]
-        bn = build_network(s, self.dx_m, conductance_factor=cond)
-        ur = unit_responses(bn.net, bn.loads, convection_factor=conv)
+        ur = build_responses(self._specs[test_id], self.dx_m, conductance_factor=cond, convection_factor=conv)
         self.n_solves += 1
-        self._cache[key] = (bn, ur)
+        self._cache[key] = ur
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
-        return bn, ur
+        return ur
 
     def sources_W(self, t: TestPoint, eff: EffectInputs) -> dict[str, float]:
         """Named heat sources of a test [W] (DESIGN 3.2) with the effects' additions."""
@@ -168,14 +165,14 @@ class ForwardModel:
 
     def thermal(self, t: TestPoint, eff: EffectInputs) -> Profiles:
         """Component temperature profiles of test ``t``: component -> (x_m, T_C)."""
-        bn, ur = self._responses(t.id, eff.conductance_factor, eff.convection_factor)
+        ur = self._responses(t.id, eff.conductance_factor, eff.convection_factor)
         powers = self.sources_W(t, eff)
         missing = [n for n, P in powers.items() if P != 0.0 and n not in ur.names]
         if missing:
             raise ValueError(f"test {t.id!r}: heat source {missing} has no place in this assembly "
                              f"(heat_pad_W needs a table); sources here: {list(ur.names)}")
         T = ur.field({n: P for n, P in powers.items() if n in ur.names}, t.ambient_C + eff.ambient_offset_K)
-        return {b.name: (b.centres_m, T[bn.net.slice(b.name)]) for b in bn.net.bars}
+        return {b.name: (b.x_m, T[b.name]) for b in ur.assembly.bars}
 
     # ------------------------------------------------------------------ structural stage
     def structural(self, t: TestPoint, eff: EffectInputs, profiles: Profiles, force_N: np.ndarray):

@@ -10,7 +10,7 @@ import pytest
 
 import beam
 import spec
-from beam.network1d import Bar, Face, LineSource, Link, PointSource, solve_network
+from beam.network1d import Bar, Face, LineSource, Link, PointSource, linear_operator, solve_network, unit_responses
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 k, R, T_AIR = 46.0, 0.01, 20.0
@@ -101,6 +101,57 @@ def test_temperature_dependent_h_reaches_fixed_point():
     assert res.converged
     theta = (-1 + math.sqrt(1 + 4 * beta * q / (h0 * P))) / (2 * beta)
     np.testing.assert_allclose(res.T_C["b"] - T_AIR, theta, rtol=1e-9)
+
+
+def test_unit_responses_of_a_band_flux_on_a_rod_match_the_fourier_bessel_mean():
+    """DESIGN 6: R = 0.02, L = 1, k = 50, h = 10, q = 1000 W/m2 on 0.45..0.55 m: mean 20.5501 K at
+    0.5 m, 4.8784 K at the end.  The 1D fin neglects the radial gradient (Bi = hR/k = 0.004)."""
+    Rr, L, kr, h, q, n = 0.02, 1.0, 50.0, 10.0, 1000.0, 1000
+    rod = Bar("rod", np.linspace(0.0, L, n + 1), np.full(n, math.pi * Rr**2), kr)
+    lin = linear_operator([rod], [Face("side", "rod", "lateral", h, perimeter_m=np.full(n, 2 * math.pi * Rr))])
+    u = unit_responses(lin, [LineSource("band", "rod", 0.45, 0.55, 1.0)])
+    T = u.field({"band": q * 2 * math.pi * Rr * 0.1}, 0.0)["rod"]
+    assert np.interp(0.5, rod.x_m, T) == pytest.approx(20.5501, rel=1e-3)
+    assert T[0] == pytest.approx(4.8784, rel=1e-3)
+    # every watt leaves through the air: 1^T H theta = P (conservation, H symmetric)
+    assert float(u.to_air_W_per_K @ u.theta({"band": 3.0})) == pytest.approx(3.0, rel=1e-10)
+
+
+def test_unit_responses_frozen_at_the_fixed_point_reproduce_solve_network():
+    """h(T) iterated by solve_network; frozen at that state, the superposed unit responses of the
+    two sources give the same field (independent paths: fixed point vs one linear solve)."""
+    L, n, h0, beta = 0.2, 40, 10.0, 0.05
+    bar = _bar("b", L, n)
+    faces = [Face("s", "b", "lateral", lambda Tm: h0 * (1 + beta * (Tm - T_AIR)), perimeter_m=np.full(n, P)),
+             Face("tip", "b", "point", 25.0, node=n, area_m2=A, emissivity=0.8)]
+    h_rad = lambda T: 4 * 5.670374419e-8 * (np.asarray(T) + 273.15) ** 3  # noqa: E731  linearised radiation, eps = 1
+    src = [LineSource("q", "b", 0.05, 0.15, 4.0), PointSource("p", "b", 0.0, 1.5)]
+    res = solve_network([bar], faces, (), src, T_air_C=T_AIR, h_rad=h_rad, tol_K=1e-10, max_iterations=200)
+    assert res.converged
+    lin = linear_operator([bar], faces, (), state_C=res.T_C["b"], h_rad=h_rad)
+    u = unit_responses(lin, [LineSource("q", "b", 0.05, 0.15, 1.0), PointSource("p", "b", 0.0, 1.0)])
+    np.testing.assert_allclose(u.field({"q": 4.0, "p": 1.5}, T_AIR)["b"], res.T_C["b"], atol=1e-8)
+    assert u.residual < 1e-12
+
+
+def test_unit_responses_on_bonded_bars_equal_one_bar():
+    """Bonded ends share one unknown: two bonded halves respond like the single bar."""
+    L, n, h = 0.3, 20, 12.0
+    one = _bar("one", L, 2 * n)
+    a, b = _bar("a", L / 2, n), _bar("b", L / 2, n, x0=L / 2)
+    f1 = [Face("s", "one", "lateral", h, perimeter_m=np.full(2 * n, P))]
+    f2 = [Face("sa", "a", "lateral", h, perimeter_m=np.full(n, P)), Face("sb", "b", "lateral", h, perimeter_m=np.full(n, P))]
+    u1 = unit_responses(linear_operator([one], f1), [PointSource("base", "one", 0.0, 1.0)])
+    u2 = unit_responses(linear_operator([a, b], f2, [Link("a", "b", L / 2, bonded=True)]), [PointSource("base", "a", 0.0, 1.0)])
+    T1, T2 = u1.field({"base": 5.0}, T_AIR), u2.field({"base": 5.0}, T_AIR)
+    np.testing.assert_allclose(np.concatenate([T2["a"], T2["b"][1:]]), T1["one"], rtol=1e-12)
+
+
+def test_unknown_source_power_raises():
+    u = unit_responses(linear_operator([_bar("b", 0.1, 4)], [Face("s", "b", "lateral", 5.0, perimeter_m=np.full(4, P))]),
+                       [PointSource("p", "b", 0.0, 1.0)])
+    with pytest.raises(beam.BeamInputError, match="sources"):
+        u.field({"nope": 1.0}, T_AIR)
 
 
 @pytest.fixture(scope="module")

@@ -10,11 +10,10 @@ import pytest
 
 import spec as spec_mod
 from beam.hertz import nut_axial_constant
-from gap.bench_thermal import SOURCES, build_network
+from gap.bench_thermal import build_responses, station_grid_m
 from gap.double_nut import preload_approach_m, solve_double_nut
 from gap.forward import ForwardModel
 from gap.synth import design_campaign
-from gap.thermal_network import Bar, Network, interval_weights, unit_responses
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,36 +23,58 @@ def bench():
     return spec_mod.load(ROOT / "examples" / "reference_bench.toml")
 
 
-def test_band_flux_on_a_rod_matches_the_fourier_bessel_mean():
-    """DESIGN 6: R = 0.02, L = 1, k = 50, h = 10, q = 1000 W/m2 on 0.45..0.55 m: mean 20.5501 K at
-    0.5 m, 4.8784 K at the end.  The 1D fin neglects the radial gradient (Bi = hR/k = 0.004)."""
-    R, L, k, h, q = 0.02, 1.0, 50.0, 10.0, 1000.0
-    n = 1000
-    e = np.linspace(0.0, L, n + 1)
-    rod = Bar("rod", e, np.full(n, math.pi * R * R), k, 2 * math.pi * R * np.diff(e), np.full(n, h), np.zeros(n))
-    u = unit_responses(Network((rod,)), {"band": interval_weights(e, 0.45, 0.55)})
-    T = u.field({"band": q * 2 * math.pi * R * 0.1}, 0.0)
-    c = rod.centres_m
-    assert np.interp(0.5, c, T) == pytest.approx(20.5501, rel=1e-3)
-    assert T[0] == pytest.approx(4.8784, rel=1e-3)
+SOURCES = ("nut1_raceway", "nut2_raceway", "screw_band", "bearing_fixed", "bearing_floating", "heat_pad", "table_heat")
 
 
 @pytest.mark.parametrize("rpm", [0.0, 450.0])
 def test_bench_network_conserves_energy(bench, rpm):
     s = bench.replace(operation=__import__("dataclasses").replace(bench.operation, rpm=rpm))
-    bn = build_network(s, 0.01)
-    u = unit_responses(bn.net, bn.loads)
+    u = build_responses(s, 0.01)
     assert set(u.names) == set(SOURCES)
+    assert u.residual < 1e-10
     for name in u.names:
-        T = u.field({name: 7.0}, 24.0)
-        assert np.sum(u.to_air_W_per_K * (T - 24.0)) == pytest.approx(7.0, rel=1e-10)
-        assert np.all(T >= 24.0 - 1e-12)
+        theta = u.theta({name: 7.0})
+        assert float(u.to_air_W_per_K @ theta) == pytest.approx(7.0, rel=1e-10)
+        assert np.all(theta >= -1e-12)
 
 
 def test_no_heat_means_ambient_everywhere(bench):
-    bn = build_network(bench, 0.01)
-    u = unit_responses(bn.net, bn.loads)
-    np.testing.assert_allclose(u.field({}, 31.5), 31.5)
+    u = build_responses(bench, 0.01)
+    for T in u.field({}, 31.5).values():
+        np.testing.assert_allclose(T, 31.5)
+
+
+def test_station_grid_holds_every_boundary_and_the_cell_size(bench):
+    g = station_grid_m(bench, 0.01)
+    assert np.all(np.diff(g) > 0) and np.diff(g).max() <= 0.01 + 1e-12
+    for p in bench.parts:
+        for v in bench.part_range_mm(p):
+            assert np.min(np.abs(g - v * 1e-3)) < 1e-9
+    with pytest.raises(ValueError, match="dx_m"):
+        station_grid_m(bench, 0.0)
+
+
+def test_reduced_thermal_agrees_with_thermal1d_at_its_fixed_point(bench):
+    """Same network on both paths: the diagnosis's linearisation (h frozen at a 3 K rise) against
+    beam.thermal1d's fixed point on h(T) at the bench's operating point (rises near 10 K).  Free
+    convection and radiation grow with the rise, so the frozen h is weaker and the reduced rise
+    higher, by less than 15 %."""
+    import beam
+
+    r = beam.thermal1d.solve(bench)
+    from gap.effects import effect_inputs
+
+    c = design_campaign(bench)
+    fm = ForwardModel(bench, c)
+    t = c.tests[1]
+    assert t.rpm == bench.operation.rpm and t.heat_pad_W == bench.operation.heat_pad_W
+    prof = fm.thermal(t, effect_inputs(None))
+    air = bench.operation.ambient_C
+    for comp in ("screw", "nut1", "nut2"):
+        x1, T1 = r.fields[comp]
+        x2, T2 = prof[comp]
+        ratio = (np.mean(np.interp(x1, x2, T2)) - air) / (np.mean(T1) - air)
+        assert 1.0 <= ratio < 1.15, (comp, ratio)
 
 
 def test_double_nut_rigid_closed_forms(bench):
