@@ -7,8 +7,10 @@ Public API
   defects raise :class:`gap.errors.MeasurementError` (file, line, column).
 - :data:`gap.effects.CATALOGUE`: the ten effects (id, stage, parameters with bounds and off
   value, description).
-- :class:`gap.forward.ForwardModel` (reduced thermal network + rigid-body Hertz double nut, the
-  fast default) and :class:`gap.pipeline_backend.PipelineForwardModel` (beam.thermal1d or
+- :class:`gap.forward.ForwardModel` (the fast default: the 1D bar network of
+  :func:`beam.thermal1d.part_network` with h frozen, as unit responses of
+  :func:`beam.network1d.unit_responses`, and the rigid-body double nut of :mod:`gap.double_nut`
+  with the Hertz constants of :mod:`beam.hertz`) and :class:`gap.pipeline_backend.PipelineForwardModel` (beam.thermal1d or
   fem3d + reduce, then beam.solve).
 - :func:`gap.diagnose.diagnose` (spec, campaign) -> :class:`~gap.diagnose.Diagnosis`;
   :func:`gap.report.write_report` writes report.md, report.json and the plots.

@@ -8,6 +8,16 @@ interference each nut carries the preload (the reference's "reference position w
 Temperature enters as a change of I (axial growth of the nut pair against the screw) and as a
 radial interference per nut; the displacement sensor reads s - s_ref plus the elastic and
 thermal stretch between the sensor and nut 1's ball centroid.
+
+Why this is not :func:`beam.solve`: the beam model resolves every ball on elastic screw and nut
+beams (Newton on the full system); it is the project's structural stage and the diagnosis uses it
+through the ``1d``/``3d`` backends (:mod:`gap.pipeline_backend`).  The diagnosis's fits call the
+structural stage thousands of times per campaign, and the rigid double nut, two scalar Hertz laws
+with the nut axial constants of :func:`beam.hertz.nut_axial_constant` (the same contact), solves a
+seven-step load sweep of the reference bench in about 0.4 ms against about 12 ms for
+:func:`beam.solve` (measured on the project machine), with the same thermal inputs (axial
+interference, radial interference per nut).  The price is stiffness: the rigid nut bodies make
+it 4-7 % stiffer than the beam model (tests/test_gap_physics.py).
 """
 
 from __future__ import annotations
