@@ -19,6 +19,7 @@ import numpy as np
 from . import effects as fx
 from .diagnose import diagnose
 from .measurements import load_campaign
+from .pipeline_backend import BACKENDS
 from .synth import synthesize, write_synth
 
 log = logging.getLogger(__name__)
@@ -120,10 +121,22 @@ def draw(rng: np.random.Generator, effect: str) -> float:
 
 
 def run_blindtest(spec, trials_per_effect: int = 3, null_trials: int = 6, seed: int = 0, effect_ids=None,
-                  diagnose_kw: dict | None = None, progress=None) -> BlindResult:
-    """Run the blind check; ``progress(trial)`` is called after every trial (the CLI prints)."""
+                  diagnose_kw: dict | None = None, progress=None, backend: str = "reduced") -> BlindResult:
+    """Run the blind check; ``progress(trial)`` is called after every trial (the CLI prints).
+
+    ``backend`` ("reduced", "1d", "3d") is the kind of model of both the synthetic truth (on its
+    finer discretisation, :func:`gap.synth.synthesize`) and the diagnosis.  The 3D diagnosis
+    meshes the spec once for all trials (the truth meshes at half the sizes)."""
     import time
 
+    if backend not in BACKENDS:
+        raise ValueError(f"backend {backend!r}; allowed {BACKENDS}")
+    kw = dict(diagnose_kw or {})
+    kw["backend"] = backend
+    if backend == "3d" and kw.get("mesh") is None:
+        from fem3d.mesh import mesh_spec
+
+        kw["mesh"] = mesh_spec(spec, size_mm=14.0, nut_size_mm=6.0)
     rng = np.random.default_rng(seed)
     ids = list(effect_ids or fx.EFFECT_IDS)
     plan = [e for e in ids for _ in range(trials_per_effect)] + [NONE] * null_trials
@@ -140,9 +153,9 @@ def run_blindtest(spec, trials_per_effect: int = 3, null_trials: int = 6, seed: 
                 effects = {truth: {fx.get(truth).params[0].name: value}}
             trial_seed = int(rng.integers(2**31))
             folder = Path(tmp) / f"trial_{k:03d}"
-            write_synth(folder, synthesize(spec, effects, seed=trial_seed))
+            write_synth(folder, synthesize(spec, effects, seed=trial_seed, backend=backend))
             camp = load_campaign(folder, spec)
-            d = diagnose(spec, camp, **(diagnose_kw or {}))
+            d = diagnose(spec, camp, **kw)
             top = d.ranking[0]
             shrink = None
             if truth != NONE and top.heldout_rms_before > 0:

@@ -103,58 +103,83 @@ def cmd_blindtest(args) -> int:
               f"{','.join(t.best):<40} {'right' if t.right else 'WRONG':<6} shrink "
               f"{'' if t.shrink is None else f'{100 * t.shrink:5.0f} %'} ({t.seconds:.1f} s)", flush=True)
 
-    res = run_blindtest(s, args.trials, args.null, args.seed, ids, {"dx_mm": args.dx_mm}, progress)
+    res = run_blindtest(s, args.trials, args.null, args.seed, ids, {"dx_mm": args.dx_mm}, progress,
+                        backend=args.backend)
     print(res.table())
     print(f"top-1 accuracy: {100 * res.top1_accuracy:.0f} % of {len(res.effect_trials)} trials with an effect")
     print(f"false alarms on null trials: {res.false_alarms} of {len(res.null_trials)}")
     print(f"median held-out shrink of the residual RMS: {100 * res.median_shrink:.0f} %")
-    print(f"seed {args.seed}, {args.trials} trials per effect, {args.null} null trials")
+    print(f"seed {args.seed}, {args.trials} trials per effect, {args.null} null trials, {args.backend} backend")
     if args.json:
         Path(args.json).write_text(json.dumps({
-            "seed": args.seed, "top1_accuracy": res.top1_accuracy, "false_alarms": res.false_alarms,
+            "seed": args.seed, "backend": args.backend, "top1_accuracy": res.top1_accuracy, "false_alarms": res.false_alarms,
             "null_trials": len(res.null_trials), "median_heldout_shrink": res.median_shrink,
             "trials": [t.__dict__ for t in res.trials]}, indent=2, default=list), encoding="utf-8")
     return 0
 
 
 def add_subcommands(sub) -> None:
-    """Register ``diagnose``, ``synth`` and ``blindtest`` on an argparse subparsers object."""
+    """Register ``diagnose``, ``synth`` and ``blindtest`` on an argparse subparsers object.
+
+    Every option has a help text with its unit (or "no unit"); the formatter appends the default.
+    """
     fmt = argparse.ArgumentDefaultsHelpFormatter
+    backends = ("reduced", "1d", "3d")
     d = sub.add_parser("diagnose", help="diagnose the sim-to-real gap against a measurement folder", formatter_class=fmt)
     d.add_argument("spec", help="spec file (TOML)")
-    d.add_argument("--measured", required=True, help="measurement folder (DESIGN 4.1)")
-    d.add_argument("--out", required=True, help="report folder (replaced atomically)")
-    d.add_argument("--dx-mm", type=float, default=10.0, help="thermal cell size of the diagnosis model [mm]")
-    d.add_argument("--effects", help="comma-separated subset of the catalogue (none given: all ten)")
-    d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check")
-    d.add_argument("--backend", choices=("reduced", "1d", "3d"), default="reduced",
-                   help="forward model: reduced thermal-elastic network (fast), or the project's 1D/3D thermal + beam stages")
-    d.add_argument("--verify", choices=("1d", "3d"), help="refit the diagnosed effect on the project's 1D or 3D thermal + beam stages")
-    d.add_argument("--no-plots", action="store_true")
+    d.add_argument("--measured", required=True, help="measurement folder (DESIGN 4.1); a path, required")
+    d.add_argument("--out", required=True, help="report folder, replaced atomically; a path, required")
+    d.add_argument("--dx-mm", type=float, default=10.0,
+                   help="largest thermal cell of the reduced diagnosis model [mm]")
+    d.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; "
+                   "None: all ten)")
+    d.add_argument("--no-heldout", action="store_true",
+                   help="skip the leave-one-test-out check (flag, no unit)")
+    d.add_argument("--backend", choices=backends, default="reduced",
+                   help="forward model (no unit): reduced thermal-elastic network (fast), or the project's "
+                        "1D or 3D thermal + beam stages (3D: coarse mesh 14/6 mm, operator grid)")
+    d.add_argument("--verify", choices=("1d", "3d"),
+                   help="refit the diagnosed effect on the project's 1D or 3D thermal + beam stages "
+                        "(no unit; None: no refit)")
+    d.add_argument("--no-plots", action="store_true", help="write report.md and report.json without the "
+                   "residual plots (flag, no unit)")
     d.set_defaults(func=cmd_diagnose)
 
     s = sub.add_parser("synth", help="write a synthetic measurement campaign with hidden effects", formatter_class=fmt)
     s.add_argument("spec", help="spec file (TOML)")
-    s.add_argument("--effect", action="append", metavar="ID=VALUE", help="an effect switched on (repeatable)")
-    s.add_argument("--perturb", action="append", metavar="FIELD=VALUE", help="change a spec field of the truth (repeatable)")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--out", required=True, help="measurement folder to write")
-    s.add_argument("--truth", help="file recording the hidden truth (JSON)")
-    s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K")
-    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um")
-    s.add_argument("--no-jitter", action="store_true", help="keep the nuisance parameters at their nominal values")
-    s.add_argument("--backend", choices=("reduced", "1d", "3d"), default="reduced",
-                   help="truth model: reduced network on 2 mm cells, or the project's 1D/3D stages at half the spec's sizes")
+    s.add_argument("--effect", action="append", metavar="ID=VALUE",
+                   help="an effect switched on, VALUE in its parameter's unit: W, K, um, or a factor or share "
+                        "with no unit (e.g. table_heat=5 is 5 W; repeatable; None: no effect)")
+    s.add_argument("--perturb", action="append", metavar="FIELD=VALUE",
+                   help="change a spec field of the truth, VALUE in the unit its name ends with, e.g. [mm] for "
+                        "nut1.length_mm (repeatable; None: no change)")
+    s.add_argument("--seed", type=int, default=0, help="seed of the noise and nuisance draws (integer, no unit)")
+    s.add_argument("--out", required=True, help="measurement folder to write; a path, required")
+    s.add_argument("--truth", help="file recording the hidden truth (JSON path; None: not written)")
+    s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K",
+                   help="std of the temperature noise [K]")
+    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um",
+                   help="std of the displacement noise [um]")
+    s.add_argument("--no-jitter", action="store_true",
+                   help="keep the nuisance parameters at their nominal values (flag, no unit)")
+    s.add_argument("--backend", choices=backends, default="reduced",
+                   help="truth model (no unit): reduced network on 2 mm cells, or the project's 1D/3D stages at "
+                        "half the diagnosis's element and mesh sizes")
     s.set_defaults(func=cmd_synth)
 
     b = sub.add_parser("blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt)
-    b.add_argument("--spec", default=str(DEFAULT_SPEC), help="spec the trials run on")
-    b.add_argument("--trials", type=int, default=3, help="trials per effect")
-    b.add_argument("--null", type=int, default=6, help="null trials (no effect)")
-    b.add_argument("--seed", type=int, default=0)
-    b.add_argument("--effects", help="comma-separated subset of the catalogue (none given: all ten)")
-    b.add_argument("--dx-mm", type=float, default=10.0)
-    b.add_argument("--json", help="write the trials and figures to this file")
+    b.add_argument("--spec", default=str(DEFAULT_SPEC), help="spec the trials run on (TOML path)")
+    b.add_argument("--trials", type=int, default=3, help="trials per effect (count)")
+    b.add_argument("--null", type=int, default=6, help="null trials, no effect hidden (count)")
+    b.add_argument("--seed", type=int, default=0, help="seed of the draws of effects, magnitudes and noise "
+                   "(integer, no unit)")
+    b.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)")
+    b.add_argument("--dx-mm", type=float, default=10.0,
+                   help="largest thermal cell of the reduced diagnosis model [mm]")
+    b.add_argument("--backend", choices=backends, default="reduced",
+                   help="model of the truth (finer) and of the diagnosis (no unit): reduced network, or the "
+                        "project's 1D or 3D thermal + beam stages")
+    b.add_argument("--json", help="write the trials and figures to this file (JSON path; None: not written)")
     b.set_defaults(func=cmd_blindtest)
 
 
