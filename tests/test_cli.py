@@ -70,13 +70,15 @@ def _subparsers(parser):
 def test_help_lists_every_option_with_default():
     parser = build_parser()
     subs = _subparsers(parser)
-    assert {"cad", "run", "render"} <= set(subs)
+    assert {"cad", "run", "render", "diagnose", "synth", "blindtest"} <= set(subs)
     for name, sp in subs.items():
-        text = sp.format_help()
         for action in sp._actions:
-            if action.option_strings and action.dest != "help":
-                assert action.option_strings[-1] in text, (name, action.dest)
-                assert "default" in (action.help or "") or "(default:" in text, (name, action.dest)
+            if not action.option_strings or action.dest == "help":
+                continue
+            assert action.help, f"{name} {action.option_strings[-1]} has no help text"
+            # ArgumentDefaultsHelpFormatter appends the default to every option with help
+            line = sp.formatter_class(name)._expand_help(action)
+            assert "default" in line, f"{name} {action.option_strings[-1]}: {line!r}"
 
 
 def test_cad_command_writes_step_and_lists_volumes(tmp_path, capsys):
