@@ -49,7 +49,7 @@ log = logging.getLogger(__name__)
 BACKENDS = ("reduced", "1d", "3d")
 GRID_PER_SIDE = 5  # grid factors on each side of the nominal 1 (11 per effect)
 _SHARED: OrderedDict = OrderedDict()  # (mesh, thermal problem) -> reduced unit responses (n_sources, n_rows)
-_SHARED_SIZE = 160
+_SHARED_SIZE = 1000  # a few hundred kB: reduced responses are (n_sources, n_rows) arrays
 
 
 def operator_grid(effect_id: str, per_side: int = GRID_PER_SIDE) -> np.ndarray:
