@@ -6,7 +6,8 @@ with every catalogued effect, the forward selection and the leave-one-test-out c
 the wall time per phase, the thermal solves and the verdict.
 
 Run: .venv/bin/python benchmarks/diagnose.py [EFFECT=VALUE] [--backend reduced|1d|3d] [--no-heldout]
-(the 5-minute target is for the default reduced backend; 1d and 3d run the project's stages)
+(the 5-minute target holds for the reduced and the 3d backend; 3d: the coarse mesh, the operator
+grid of contact_conductance and convection solved once, :mod:`gap.pipeline_backend`)
 """
 
 from __future__ import annotations
@@ -52,6 +53,17 @@ def main(argv):
     for r in d.ranking:
         print(f"{r.effect:<20}{r.delta_bic:12.1f}{r.rms_before:7.2f}->{r.rms_after:5.2f}"
               f"{r.heldout_rms_before:9.2f}->{r.heldout_rms_after:5.2f}")
+    if backend == "3d" and d.best_fit:
+        # the operator grid's interpolation against a direct 3D solve at the fitted state
+        import numpy as np
+
+        from gap.pipeline_backend import PipelineForwardModel
+
+        interp = PipelineForwardModel(s, camp, thermal="3d", interpolate=True)
+        direct = PipelineForwardModel(s, camp, thermal="3d", mesh=interp.mesh, interpolate=False)
+        pi, pd = interp.predict(d.best_fit), direct.predict(d.best_fit)
+        print(f"interpolated vs direct at {d.best_fit}: max |dT| {np.max(np.abs(pi.T_C - pd.T_C)):.2e} K, "
+              f"max |du| {np.max(np.abs(pi.displacement_um - pd.displacement_um)):.2e} um")
     return 0 if wall < 300 else 1
 
 
