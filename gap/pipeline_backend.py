@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import weakref
 from collections import OrderedDict
 from types import SimpleNamespace
 
@@ -133,7 +134,6 @@ class PipelineForwardModel(ForwardModel):
             self._cuts = cut_planes(self.mesh.points_m, self.mesh.tets, self.mesh.tet_part, self.mesh.part_names, nodes)
             off = self._cuts.row_offsets
             self._x_rows = [np.array(self._cuts.x_m[off[k]:off[k + 1]]) for k in range(len(self._cuts.components))]
-            self._solve_operator(campaign.tests[0].id, 1.0, 1.0)  # fixes the source names
 
     # ------------------------------------------------------------------ thermal stage
     def _solve_operator(self, test_id: str, cond: float, conv: float) -> np.ndarray:
@@ -148,7 +148,7 @@ class PipelineForwardModel(ForwardModel):
         # spec's operation and thermal settings (the correlations read them); the mesh by identity
         key = (id(self.mesh), self.mesh.n_nodes, repr(prob), repr(s.operation), repr(s.thermal))
         hit = _SHARED.get(key)
-        if hit is not None and hit[0] is self.mesh:  # the id of a freed mesh may be reused
+        if hit is not None and hit[0]() is self.mesh:  # the id of a freed mesh may be reused
             _SHARED.move_to_end(key)
             self._check_sources(test_id, hit[1])
             return hit[2]
@@ -160,7 +160,7 @@ class PipelineForwardModel(ForwardModel):
         self._check_sources(test_id, names)
         R = np.vstack([self._cuts.reduce(ur.responses_K_per_W[n]).T_mean_C for n in names])
         R.flags.writeable = False
-        _SHARED[key] = (self.mesh, names, R)
+        _SHARED[key] = (weakref.ref(self.mesh), names, R)
         if len(_SHARED) > _SHARED_SIZE:
             _SHARED.popitem(last=False)
         return R
@@ -188,16 +188,19 @@ class PipelineForwardModel(ForwardModel):
     def _reduced_responses(self, test_id: str, cond: float, conv: float) -> np.ndarray:
         """Reduced unit responses (n_sources, n_rows) [K/W] of a test at (cond, conv).
 
-        With ``interpolate`` and one factor off nominal: from the spline over the grid; else a
-        direct solve (cached)."""
+        With ``interpolate`` and one factor off nominal (inside the grid): from the spline over
+        the grid; else a direct solve (cached)."""
         key = (test_id, round(cond, 12), round(conv, 12))
         hit = self._pipe_cache.get(key)
         if hit is not None:
             self._pipe_cache.move_to_end(key)
             return hit
+        eid, f = ("contact_conductance", cond) if conv == 1.0 else ("convection", conv)
+        sp = None
         if self.interpolate and (cond == 1.0) != (conv == 1.0):
-            eid, f = ("contact_conductance", cond) if conv == 1.0 else ("convection", conv)
-            R = self._spline(test_id, eid)(np.log(f))
+            sp = self._spline(test_id, eid)
+        if sp is not None and sp.x[0] <= np.log(f) <= sp.x[-1]:  # no extrapolation
+            R = sp(np.log(f))
         else:
             R = self._solve_operator(test_id, cond, conv)
         self._pipe_cache[key] = R
@@ -220,13 +223,13 @@ class PipelineForwardModel(ForwardModel):
                 raise PipelineError(f"1d thermal of test {t.id!r} did not converge ({r.iterations} iterations)")
             return {c: (np.asarray(x), np.asarray(T)) for c, (x, T) in r.fields.items()}
         powers = self.sources_W(t, eff)
-        missing = [n for n, P in powers.items() if P != 0.0 and n not in self._source_names]
-        if missing:
-            raise PipelineError(f"3d model of test {t.id!r} has no source {missing}")
         air = t.ambient_C + eff.ambient_offset_K
-        P = np.array([powers.get(n, 0.0) for n in self._source_names])
-        if np.any(P != 0.0):
-            T = air + P @ self._reduced_responses(t.id, eff.conductance_factor, eff.convection_factor)
+        if any(P != 0.0 for P in powers.values()):
+            R = self._reduced_responses(t.id, eff.conductance_factor, eff.convection_factor)
+            missing = [n for n, P in powers.items() if P != 0.0 and n not in self._source_names]
+            if missing:
+                raise PipelineError(f"3d model of test {t.id!r} has no source {missing}")
+            T = air + np.array([powers.get(n, 0.0) for n in self._source_names]) @ R
         else:  # no heat: the air temperature whatever the operator
             T = np.full(self._cuts.x_m.size, air)
         off = self._cuts.row_offsets

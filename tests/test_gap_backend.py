@@ -70,6 +70,14 @@ def test_interpolated_responses_match_direct_solves_off_grid(bench, setup3d, eid
     assert change > 0.3  # the factors matter
 
 
+def test_factors_outside_the_grid_are_solved_not_extrapolated(bench, setup3d):
+    c, mesh = setup3d
+    fi = PipelineForwardModel(bench, c, thermal="3d", mesh=mesh, interpolate=True)
+    fd = PipelineForwardModel(bench, c, thermal="3d", mesh=mesh, interpolate=False)
+    e = fx.EffectInputs(conductance_factor=12.0)  # beyond the upper bound 10 (no bounds check here)
+    np.testing.assert_array_equal(fi.predict(e).T_C, fd.predict(e).T_C)
+
+
 def test_solves_are_shared_only_where_the_operator_is_shared(bench, setup3d):
     """The Young's modulus changes no thermal operator: its model reuses the solved responses;
     the conductivity does.  A test without heat is at the air temperature whatever the operator."""
