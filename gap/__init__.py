@@ -7,11 +7,12 @@ Public API
   defects raise :class:`gap.errors.MeasurementError` (file, line, column).
 - :data:`gap.effects.CATALOGUE`: the ten effects (id, stage, parameters with bounds and off
   value, description).
-- :class:`gap.forward.ForwardModel` (the fast default: the 1D bar network of
+- :class:`gap.forward.ForwardModel` (the reduced model, default of the Python API and of
+  ``ballscrew blindtest``: the 1D bar network of
   :func:`beam.thermal1d.part_network` with h frozen, as unit responses of
   :func:`beam.network1d.unit_responses`, and the rigid-body double nut of :mod:`gap.double_nut`
   with the Hertz constants of :mod:`beam.hertz`) and :class:`gap.pipeline_backend.PipelineForwardModel` (beam.thermal1d or
-  fem3d + reduce, then beam.solve).
+  fem3d + reduce, then beam.solve; ``"3d"`` is the default of ``ballscrew diagnose`` and ``synth``).
 - :func:`gap.diagnose.diagnose` (spec, campaign) -> :class:`~gap.diagnose.Diagnosis`;
   :func:`gap.report.write_report` writes report.md, report.json and the plots.
 - :func:`gap.synth.synthesize` and :func:`gap.blindtest.run_blindtest` for the blind check.

@@ -135,9 +135,10 @@ def add_subcommands(sub) -> None:
                    "None: all ten)")
     d.add_argument("--no-heldout", action="store_true",
                    help="skip the leave-one-test-out check (flag, no unit)")
-    d.add_argument("--backend", choices=backends, default="reduced",
-                   help="forward model (no unit): reduced thermal-elastic network (fast), or the project's "
-                        "1D or 3D thermal + beam stages (3D: coarse mesh 14/6 mm, operator grid)")
+    d.add_argument("--backend", choices=backends, default="3d",
+                   help="forward model (no unit): the project's 3D thermal + reduce + beam stages (coarse mesh "
+                        "14/6 mm, operator grid; about 2 min for 4 tests and 10 effects), its 1D thermal fast "
+                        "path + beam, or the reduced thermal-elastic network (seconds)")
     d.add_argument("--verify", choices=("1d", "3d"),
                    help="refit the diagnosed effect on the project's 1D or 3D thermal + beam stages "
                         "(no unit; None: no refit)")
@@ -162,9 +163,9 @@ def add_subcommands(sub) -> None:
                    help="std of the displacement noise [um]")
     s.add_argument("--no-jitter", action="store_true",
                    help="keep the nuisance parameters at their nominal values (flag, no unit)")
-    s.add_argument("--backend", choices=backends, default="reduced",
-                   help="truth model (no unit): reduced network on 2 mm cells, or the project's 1D/3D stages at "
-                        "half the diagnosis's element and mesh sizes")
+    s.add_argument("--backend", choices=backends, default="3d",
+                   help="truth model (no unit): the project's 3D or 1D stages at half the diagnosis's mesh and "
+                        "element sizes, or the reduced network on 2 mm cells")
     s.set_defaults(func=cmd_synth)
 
     b = sub.add_parser("blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt)

@@ -60,12 +60,13 @@ def test_cli_synth_then_diagnose(tmp_path, capsys):
     from pipeline.cli import main
 
     meas, truth, out = tmp_path / "meas", tmp_path / "truth.json", tmp_path / "report"
+    # the reduced model on both sides keeps this CLI round trip fast; the 3D default is in test_gap_backend
     assert main(["synth", str(SPEC), "--effect", "ambient_offset=1.5", "--seed", "3", "--out", str(meas),
-                 "--truth", str(truth)]) == 0
+                 "--truth", str(truth), "--backend", "reduced"]) == 0
     assert json.loads(truth.read_text())["effects"] == {"ambient_offset": {"offset_K": 1.5}}
     for f in meas.iterdir():  # the folder carries no trace of the effect
         assert "ambient_offset" not in f.read_text()
-    assert main(["diagnose", str(SPEC), "--measured", str(meas), "--out", str(out)]) == 0
+    assert main(["diagnose", str(SPEC), "--measured", str(meas), "--out", str(out), "--backend", "reduced"]) == 0
     rep = json.loads((out / "report.json").read_text())
     assert rep["verdict"] == "effect" and rep["best"] == ["ambient_offset"]
     row = rep["ranking"][0]
