@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import tempfile
 import time
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -101,7 +102,7 @@ def _wrap(stage: str, fn, *args, **kwargs):
 
 
 # --------------------------------------------------------------------------- stages
-def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict):
+def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, scratch: Path):
     from fem3d.tetmesh import load_npz, save_npz
 
     key = stage_key(s, "mesh", MESH_SECTIONS)
@@ -127,10 +128,7 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict):
         save_npz(mesh, folder / "mesh.npz")
 
     stored = cache.store("mesh", key, write)
-    if stored is None:  # no cache: keep the files in a scratch folder for this run
-        import tempfile
-
-        scratch = Path(tempfile.mkdtemp(prefix="ballscrew-mesh-"))
+    if stored is None:  # no cache: the files live in this run's scratch folder
         write(scratch)
         stored = scratch
     return mesh, stored / "assembly.step", stored / "mesh.msh"
@@ -149,7 +147,7 @@ def _jsonable(obj):
 
 
 def preload_normal_load_N(s, layout) -> dict:
-    """Summed ball normal load of both nuts in the isothermal preload state (input of eq. 3.6).
+    """Ball normal loads per nut in the isothermal preload state [N] (F_n of eq. 3.6).
 
     Solved with the single load step 0 N so that it does not depend on the spec's load steps.
     """
@@ -162,7 +160,7 @@ def preload_normal_load_N(s, layout) -> dict:
     return {nut: np.asarray(ref.ball_normal_load_N[nut][0]) for nut in ("nut1", "nut2")}
 
 
-def _stage_thermal(s, mesh, F_n_N: float, cache: StageCache, force: bool, clock: _Clock, hits: dict):
+def _stage_thermal(s, mesh, F_n_N: dict, cache: StageCache, force: bool, clock: _Clock, hits: dict):
     from fem3d import problem as fproblem
     from fem3d import thermal as fthermal
 
@@ -285,15 +283,19 @@ def run(spec, out: str | Path | None = None, *, cache_dir="default", force: bool
     StageError : a stage failed or did not converge (the stage is named); nothing is written
     """
     s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec  # bad input fails first
-
-    import beam
-    from reduce import reduce_field
-
     cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
     clock = _Clock(progress)
     hits: dict = {}
 
-    mesh, step_path, msh_path = _stage_mesh(s, cache, force, clock, hits)
+    with tempfile.TemporaryDirectory(prefix="ballscrew-run-") as scratch:
+        return _run(s, out, cache, force, clock, hits, render, Path(scratch))
+
+
+def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
+    import beam
+    from reduce import reduce_field
+
+    mesh, step_path, msh_path = _stage_mesh(s, cache, force, clock, hits, scratch)
 
     with clock.stage("beam"):
         layout = _wrap("beam", beam.layout, s)
