@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from beam.hertz import nut_axial_constant
+from fem3d import sources as fsrc
+from spec.model import FrictionTorqueCurve
 
 from .bench_thermal import build_responses
 from .double_nut import preload_approach_m, solve_double_nut
@@ -109,28 +111,21 @@ class ForwardModel:
         return s
 
     def friction_heat_W(self, t: TestPoint, eff: EffectInputs) -> float:
-        """Q_ns = M omega (eq. 3.5); M from the measured torque curve, the spec's, or eq. 3.6."""
-        omega = 2.0 * math.pi * t.rpm / 60.0
-        if omega == 0.0:
+        """Q_ns = M omega (eq. 3.5) by :func:`fem3d.sources.friction_heat_W`: M from the campaign's
+        measured torque curve, else the spec's curve, else M = F_n mu r_c (eq. 3.6) at the preload
+        (scaled by ``preload_error``)."""
+        if t.rpm == 0.0:
             return 0.0
         c, s = self.campaign, self._specs[t.id]
         if c.friction_rpm is not None:
-            M = float(np.interp(t.rpm, c.friction_rpm, c.friction_torque_Nm))
-        elif s.operation.friction_torque is not None:
-            ft = s.operation.friction_torque
-            M = float(np.interp(t.rpm, ft.rpm, ft.torque_Nm))
-        elif s.operation.friction_coefficient is not None:
-            # M = F_n mu r_c (eq. 3.6); F_n the summed ball normal loads at the preload, eq. 3.17
-            sa = math.sin(math.radians(s.contact.contact_angle_deg)) * math.cos(s.lead_angle_rad)
-            Fn = 2.0 * s.preload.force_N * eff.preload_factor / sa
-            rc = (s.operation.action_radius_mm or s.screw.pitch_diameter_mm / 2.0) * 1e-3
-            M = Fn * s.operation.friction_coefficient * rc
-        else:
-            raise ValueError(
-                f"test {t.id!r} at {t.rpm} rpm: no friction torque (friction_torque.csv, "
-                "operation.friction_torque or operation.friction_coefficient is required)"
-            )
-        return M * omega
+            curve = FrictionTorqueCurve(tuple(float(v) for v in c.friction_rpm), tuple(float(v) for v in c.friction_torque_Nm))
+            s = dataclasses.replace(s, operation=dataclasses.replace(s.operation, friction_torque=curve))
+        if eff.preload_factor != 1.0:
+            s = dataclasses.replace(s, preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor))
+        try:
+            return fsrc.friction_heat_W(s)[0]
+        except fsrc.SourceError as exc:
+            raise ValueError(f"test {t.id!r} at {t.rpm} rpm: no friction torque ({exc}; or give friction_torque.csv)") from exc
 
     # ------------------------------------------------------------------ thermal stage
     def _responses(self, test_id: str, cond: float, conv: float):
