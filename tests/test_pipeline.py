@@ -119,7 +119,7 @@ def _existing(tmp_path):
 
 def _assert_intact(tmp_path, out):
     assert (out / "summary.json").read_text() == '{"previous": true}'
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "cache") == ["out"]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name not in ("cache", "tmp")) == ["out"]
 
 
 def test_stage_failure_exits_1_and_keeps_previous_output(first_run, tmp_path, monkeypatch, capsys):
@@ -163,16 +163,24 @@ def test_interrupt_during_solve_keeps_previous(first_run, tmp_path, monkeypatch)
 
 
 def test_sigint_to_the_command_keeps_previous(tmp_path):
-    """A real Ctrl-C: SIGINT to a `ballscrew run` process while it meshes and solves."""
+    """A real Ctrl-C: SIGINT to a `ballscrew run` process right after meshing, during the solve."""
     out = _existing(tmp_path)
-    env = dict(os.environ, CI="1")
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    env = dict(os.environ, CI="1", TMPDIR=str(scratch))
     proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(REF), "--out", str(out), "--no-cache"],
                             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+    deadline = time.monotonic() + 120
+    while not list(scratch.glob("ballscrew-run-*/mesh.npz")):  # the mesh is written before the thermal solve
+        assert proc.poll() is None, "the run ended before the interrupt"
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode != 0
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
     _assert_intact(tmp_path, out)
+    assert list(scratch.iterdir()) == []  # the run's scratch folder is gone too
 
 
 def test_python_api_returns_tables(first_run):
