@@ -20,6 +20,16 @@ COLOURS = {"screw": "tab:blue", "nut1": "tab:red", "nut2": "tab:orange", "spacer
            "table": "tab:purple", "bearing_fixed": "tab:brown", "bearing_floating": "tab:gray"}
 
 
+def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
+    """Labels, grid and legend of a single-axes plot, then save it."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    _save(fig, path)
+
+
 def _save(fig, path):
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
@@ -36,12 +46,8 @@ def plot_temperature_along_axis(path, profiles: dict, ambient_C: float | None = 
         ax.plot(x_mm, T_C, "o-", ms=2.5, lw=1.2, label=name, color=COLOURS.get(name))
     if ambient_C is not None:
         ax.axhline(ambient_C, color="k", lw=0.8, ls="--", label="ambient")
-    ax.set_xlabel("axial position x [mm]")
-    ax.set_ylabel("cross-section mean temperature [°C]")
-    ax.set_title(title or "Temperature along the axis per component")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    _save(fig, path)
+    _finish(fig, ax, path, "axial position x [mm]", "cross-section mean temperature [°C]",
+            title or "Temperature along the axis per component")
 
 
 def plot_load_displacement(path, curves: dict, title: str = ""):
@@ -54,12 +60,8 @@ def plot_load_displacement(path, curves: dict, title: str = ""):
     for case, (F, d) in curves.items():
         marker, colour = style.get(case, ("^-", None))
         ax.plot(np.asarray(F) * 1e-3, d, marker, label=case, color=colour)
-    ax.set_xlabel("external axial force on nut 1 [kN]")
-    ax.set_ylabel("displacement nut 1 to screw [µm]")
-    ax.set_title(title or "Load-displacement curve with and without the thermal load")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    _save(fig, path)
+    _finish(fig, ax, path, "external axial force on nut 1 [kN]", "displacement nut 1 to screw [µm]",
+            title or "Load-displacement curve with and without the thermal load")
 
 
 def plot_ball_loads(path, loads: dict, force_N: float, title: str = ""):
