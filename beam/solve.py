@@ -6,8 +6,10 @@ Sequence (reference section 3.4.1, Figure 14; section 4.5):
    misfit lambda such that nut 2's balls carry the spec's axial preload (nut 1 then carries the
    same, by the nut pair's equilibrium).
 2. Thermal load: the thermal strain alpha dT per element (equivalent to F = alpha A E dT,
-   eq. 4.18), applied in ``spec.beam.thermal_increments`` equal increments, each solved by
-   Newton; a failing increment is halved (up to ``MAX_HALVINGS`` times).
+   eq. 4.18), and with ``spec.beam.radial_thermal_growth`` the radial growth of the raceways and
+   balls in each ball's approach (:mod:`beam.system`), applied in ``spec.beam.thermal_increments``
+   equal increments, each solved by Newton; a failing increment is halved (up to
+   ``MAX_HALVINGS`` times).
 3. External load steps on nut 1 (``spec.loads.force_N``), each from the previous state.
 
 A failed solve returns ``BeamResult(converged=False, ...)`` with the step and residual and no
@@ -94,14 +96,15 @@ def _reference_state(system: BeamSystem, spec, tol, maxit):
     return newton(fun, x0, tol, maxit)
 
 
-def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit):
-    """Continuation from load vector f_from to f_to in n_increments, halving failed increments.
+def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit, off_from=0.0, off_to=0.0):
+    """Continuation from load vector f_from to f_to (and ball approach offsets off_from to off_to)
+    in n_increments, halving failed increments.
 
     Returns (q, outcome of the last Newton solve, iterations per increment, failed_fraction).
     """
-    def fun_at(f):
+    def fun_at(f, off):
         def fun(x):
-            r, Q, kQ = system.internal_force(x, lam, f)
+            r, Q, kQ = system.internal_force(x, lam, f, off)
             return r, system.tangent(kQ), system.roundoff_floor_N(x, f, Q)
 
         return fun
@@ -114,7 +117,7 @@ def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit):
     while t < 1.0 - 1e-12:
         t_new = min(1.0, t + dt)
         f = f_from + t_new * (f_to - f_from)
-        out = newton(fun_at(f), q, tol, maxit)
+        out = newton(fun_at(f, off_from + t_new * (off_to - off_from)), q, tol, maxit)
         if out.converged:
             q, t = out.x, t_new
             iters.append(out.iterations)
@@ -128,7 +131,8 @@ def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit):
     return q, out, iters, None
 
 
-def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: hertz.BallContact | None = None) -> BeamResult:
+def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: hertz.BallContact | None = None,
+          radial_factor: float | None = None) -> BeamResult:
     """Preloaded double nut under an optional temperature field and the spec's load steps.
 
     Parameters
@@ -139,6 +143,9 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
         ``spec.operation.ref_temperature_C``.  Ignored (no strain) when ``bodies = "rigid"``.
     layout : BeamLayout, optional (default ``beam.layout(spec)``)
     contact : hertz.BallContact, optional (default ``hertz.ball_contact(spec)``)
+    radial_factor : float, optional
+        scale of the radial thermal growth in the ball approach; default 1 when
+        ``spec.beam.radial_thermal_growth`` is set, else 0 (the axial model of DESIGN 3.5).
 
     Returns
     -------
@@ -148,6 +155,10 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     contact = contact if contact is not None else hertz.ball_contact(spec)
     system = build_system(spec, lay, contact)
     dT = temperature_rise_K(spec, lay, system, temperatures)
+    if radial_factor is None:
+        radial_factor = 1.0 if spec.beam.radial_thermal_growth else 0.0
+    if not np.isfinite(radial_factor):
+        raise BeamInputError(f"radial_factor: got {radial_factor!r}; allowed: a finite number")
     if dT is not None and system.rigid:
         log.info("bodies = 'rigid': the temperature field strains nothing and leaves the preload unchanged")
     tol, maxit = spec.beam.tolerance_N, spec.beam.max_newton_iterations
@@ -163,16 +174,18 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
 
     zero = np.zeros(system.n)
     f_th = system.thermal_load(dT) if dT is not None else zero
+    off_th = radial_factor * system.radial_approach_m(dT) if dT is not None and radial_factor != 0.0 else 0.0
     q = q_ref
     thermal_iters: list[int] = []
     if dT is not None:
-        q, out, thermal_iters, failed = _march(system, q, lam, zero, f_th, spec.beam.thermal_increments, tol, maxit)
+        q, out, thermal_iters, failed = _march(system, q, lam, zero, f_th, spec.beam.thermal_increments, tol, maxit,
+                                               0.0, off_th)
         if failed is not None:
             return BeamResult(
                 False, f"thermal load: {out.message}", f"thermal load at {failed:.4g} of full", out.residual,
                 reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters), misfit_um=lam * 1e6, **base,
             )
-    Q_th, _ = system.ball_state(q, lam)
+    Q_th, _ = system.ball_state(q, lam, off_th)
     after = system.axial_preload_N(Q_th)
     preload = {n: {"before": before[n], "after": after[n]} for n in NUTS}
 
@@ -193,7 +206,7 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     rec = {"iters": [], "disp": [], "tan": [], "Q": [], "u": [], "spacer": []}
     sp_elems = system.elem_component == "spacer"
     for k, F in enumerate(forces):
-        q, out, iters, failed = _march(system, q, lam, F_prev * e_load + f_th, F * e_load + f_th, 1, tol, maxit)
+        q, out, iters, failed = _march(system, q, lam, F_prev * e_load + f_th, F * e_load + f_th, 1, tol, maxit, off_th, off_th)
         if failed is not None:
             return BeamResult(
                 False, f"load step {k} ({F:g} N): {out.message}", f"load step {k} ({F:g} N)", out.residual,
@@ -201,7 +214,7 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
                 iterations=tuple(rec["iters"]), misfit_um=lam * 1e6, **base,
             )
         F_prev = F
-        Q, kQ = system.ball_state(q, lam)
+        Q, kQ = system.ball_state(q, lam, off_th)
         u = system.expand(q)
         v = system.expand(np.atleast_1d(linear_solve(system.tangent(kQ), e_load)))
         rec["iters"].append(int(sum(iters)))

@@ -17,6 +17,20 @@ on opposite flanks), axial factor c = sin(alpha) cos(phi) (reference eq. 3.17):
 
 lambda is the preload misfit (the spacer's oversize shared by the two nuts).  The ball pushes the
 nut with -sigma c Q_b and the screw with +sigma c Q_b.
+
+Radial thermal growth (optional, ``spec.beam.radial_thermal_growth``; the gap catalogue's
+``radial_expansion``) adds a fixed approach delta_r,b to each ball.  The interference of a ball is
+A - A_0, with A the distance between the two groove curvature centres and A_0 = (f_s + f_n - 1) D
+(Harris, Rolling Bearing Analysis, the loaded contact angle geometry).  Free thermal growth scales
+each body about the axis (radius r -> r (1 + alpha dT)) and its groove profile about the ball's
+section; linearised along the contact normal (radial part cos alpha, axial part sin alpha) this
+gives, with pitch radius R_p and ball diameter D:
+
+    delta_r = alpha_s dT_s (R_p cos alpha - D/2) - alpha_n dT_n (R_p cos alpha + D/2) + alpha_b dT_b D
+
+(screw groove, nut groove, ball).  A uniform rise of all three changes nothing; a nut warmer than
+the screw loses interference.  The ball takes the mean rise of its two raceways and the screw's
+expansion coefficient (as the Hertz constants take the screw's material for the balls).
 """
 
 from __future__ import annotations
@@ -116,11 +130,18 @@ class BeamSystem:
             bs.append(s0 + lay.ball_screw_node[nut])
             sg.append(np.full(len(lay.ball_x_m[nut]), FLANK[nut]))
             lab.append(np.full(len(lay.ball_x_m[nut]), nut))
-        self.ball_nut_dof = dof[np.concatenate(bn)]
-        self.ball_screw_dof = dof[np.concatenate(bs)]
+        self.ball_nut_node, self.ball_screw_node = np.concatenate(bn), np.concatenate(bs)
+        self.ball_nut_dof = dof[self.ball_nut_node]
+        self.ball_screw_dof = dof[self.ball_screw_node]
         self.ball_sign = np.concatenate(sg)
         self.ball_nut = np.concatenate(lab)
         self.n_balls = len(self.ball_sign)
+        # radial growth: R_p cos(alpha) and D/2 [m], expansion coefficients per ball
+        ca = np.cos(np.radians(spec.contact.contact_angle_deg))
+        self.radial_arm_m = 0.5e-3 * spec.screw.pitch_diameter_mm * ca
+        self.half_ball_m = 0.5e-3 * spec.balls.diameter_mm
+        self.ball_alpha_screw = spec.material_of("screw").thermal_expansion_per_K
+        self.ball_alpha_nut = np.array([spec.material_of(n).thermal_expansion_per_K for n in self.ball_nut])
         # balls x unknowns incidence: d(delta)/du = c * P
         r = np.concatenate([np.arange(self.n_balls)] * 2)
         cidx = np.concatenate([self.ball_nut_dof, self.ball_screw_dof])
@@ -170,18 +191,31 @@ class BeamSystem:
         return self.reduce_vector(nodes)
 
     # ------------------------------------------------------------------ balls
-    def approach_m(self, q: np.ndarray, misfit_m: float) -> np.ndarray:
-        """Ball approaches delta_b [m], shape (n_balls,)."""
+    def radial_approach_m(self, dT_nodes_K: np.ndarray) -> np.ndarray:
+        """Approach delta_r,b [m] per ball from radial thermal growth (module docstring).
+
+        ``dT_nodes_K``: nodal temperature rise (n_nodes,).  Rigid bodies do not grow: zeros.
+        """
+        if self.rigid:
+            return np.zeros(self.n_balls)
+        dTs, dTn = dT_nodes_K[self.ball_screw_node], dT_nodes_K[self.ball_nut_node]
+        dTb = 0.5 * (dTs + dTn)
+        a_s = self.ball_alpha_screw
+        return (a_s * dTs * (self.radial_arm_m - self.half_ball_m) - self.ball_alpha_nut * dTn * (self.radial_arm_m + self.half_ball_m)
+                + a_s * dTb * 2.0 * self.half_ball_m)
+
+    def approach_m(self, q: np.ndarray, misfit_m: float, offset_m=0.0) -> np.ndarray:
+        """Ball approaches delta_b [m], shape (n_balls,); ``offset_m``: fixed extra approach per ball."""
         c = self.contact.axial_factor
-        return c * (self.P @ q + 0.5 * misfit_m)
+        return c * (self.P @ q + 0.5 * misfit_m) + offset_m
 
-    def ball_state(self, q: np.ndarray, misfit_m: float):
+    def ball_state(self, q: np.ndarray, misfit_m: float, offset_m=0.0):
         """(Q [N], dQ/ddelta [N/m]) per ball."""
-        return self.contact.load_and_stiffness(self.approach_m(q, misfit_m))
+        return self.contact.load_and_stiffness(self.approach_m(q, misfit_m, offset_m))
 
-    def internal_force(self, q, misfit_m, f_thermal):
+    def internal_force(self, q, misfit_m, f_thermal, offset_m=0.0):
         """Residual part K u - f_th + ball reactions [N], and ball loads Q and stiffness."""
-        Q, kQ = self.ball_state(q, misfit_m)
+        Q, kQ = self.ball_state(q, misfit_m, offset_m)
         c = self.contact.axial_factor
         return self.K_bar @ q - f_thermal + self.PT @ (c * Q), Q, kQ
 

@@ -197,10 +197,11 @@ class ForwardModel:
         ca = math.radians(s.contact.contact_angle_deg)
         proj = math.cos(ca) / (math.sin(ca) * math.cos(s.lead_angle_rad))
         r0 = 0.5 * s.screw.pitch_diameter_mm * mm
+        radial = (1.0 if s.beam.radial_thermal_growth else 0.0) + eff.radial_factor  # the spec's growth plus the effect
         rad = []
         for nut in ("nut1", "nut2"):
             a, b = (v * mm for v in s.thread_range_mm(nut))
-            rad.append(eff.radial_factor * alpha["screw"] * r0 * (dT("screw", a, b) - dT(nut, a, b)) * proj)
+            rad.append(radial * alpha["screw"] * r0 * (dT("screw", a, b) - dT(nut, a, b)) * proj)
         res = solve_double_nut(force_N, C1, C2, d01 + d02 + grow, rad[0], rad[1])
         # sensor path: nut 1 from its flange to the ball centroid and the screw from there back to
         # the sensor carry the load (bar: delta = F L / (E A)); both also grow thermally

@@ -20,8 +20,8 @@
   zero is at the air temperature whatever the operator and solves nothing;
 - structure: :func:`beam.solve` on those temperatures, with ``preload_error`` as a scaled preload
   and ``contact_stiffness`` as a scaled Hertz constant (compliance eta / f, so Q = f K delta^1.5).
-  ``radial_expansion`` has no counterpart in the beam model: its change of the reading is taken
-  from the rigid-body double nut (:mod:`gap.double_nut`) on the same temperatures.
+  ``radial_expansion`` as the beam model's radial thermal growth of raceways and balls
+  (``beam.solve(radial_factor=...)``, on top of the spec's ``beam.radial_thermal_growth``).
 
 Beam solves are cached by their inputs (test, preload and contact factors, node temperatures,
 loads), so effects that leave a test's temperatures unchanged do not re-solve its beam.
@@ -244,7 +244,8 @@ class PipelineForwardModel(ForwardModel):
         lay = self._layouts[t.id]
         temps = {c: np.interp(x, *profiles[c]) for c, x in lay.nodes_x_m.items() if c in profiles}
         force = np.asarray(force_N, dtype=float)
-        key = (t.id, eff.preload_factor, eff.contact_factor, force.tobytes(),
+        radial = (1.0 if s.beam.radial_thermal_growth else 0.0) + eff.radial_factor
+        key = (t.id, eff.preload_factor, eff.contact_factor, radial, force.tobytes(),
                tuple((c, v.tobytes()) for c, v in sorted(temps.items())))
         hit = self._beam_cache.get(key)
         if hit is None:
@@ -256,7 +257,7 @@ class PipelineForwardModel(ForwardModel):
                 f = eff.contact_factor
                 contact = dataclasses.replace(contact, screw=dataclasses.replace(contact.screw, eta_per_Pa=contact.screw.eta_per_Pa / f),
                                               nut=dataclasses.replace(contact.nut, eta_per_Pa=contact.nut.eta_per_Pa / f))
-            res = beam.solve(s_eff, temps, layout=lay, contact=contact)
+            res = beam.solve(s_eff, temps, layout=lay, contact=contact, radial_factor=radial)
             if not res.converged:
                 raise PipelineError(f"beam solve of test {t.id!r} failed at {res.failed_step}: {res.message}")
             hit = (np.asarray(res.displacement_um, dtype=float), res.preload_N["nut1"]["after"], res.preload_N["nut2"]["after"])
@@ -267,10 +268,6 @@ class PipelineForwardModel(ForwardModel):
             self._beam_cache.move_to_end(key)
         u_beam, F1, F2 = hit
         u = u_beam + eff.sensor_offset_um
-        if eff.radial_factor != 0.0:
-            with_r, _ = ForwardModel.structural(self, t, eff, profiles, force_N)
-            without, _ = ForwardModel.structural(self, t, dataclasses.replace(eff, radial_factor=0.0), profiles, force_N)
-            u = u + (with_r - without)
         return u, SimpleNamespace(force1_N=np.array([F1]), force2_N=np.array([F2]), converged=True)
 
 

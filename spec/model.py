@@ -194,6 +194,7 @@ class Beam:
     thermal_increments: int = num(10, ge=1, le=1000)
     max_newton_iterations: int = num(50, ge=1)
     tolerance_N: float = num(1e-6, gt=0)
+    radial_thermal_growth: bool = False  # radial growth of screw, nuts and balls in the ball approach
 
 
 @dataclass(frozen=True)

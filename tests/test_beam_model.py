@@ -243,30 +243,118 @@ def test_uniform_temperature_rise_is_stress_free(bench, bench_result):
     np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-7)
 
 
-def test_warmer_nut1_changes_preload(bench, capsys):
-    """Nut 1 warmer than nut 2 (and screw) by 1 K.
+def _preload_change_N(r):
+    return {n: r.preload_N[n]["after"] - r.preload_N[n]["before"] for n in ("nut1", "nut2")}
 
-    Reference section 6.3 ties a nut temperature difference to a shift of the ball loads.  In this
-    spacer-preloaded model both nuts see the same preload at zero load (equilibrium); the warmer
-    nut 1 lengthens the path ball zone -> spacer face, which acts as a longer spacer, so the
-    preload rises.  Size check: alpha dT times the distance from nut 1's ball centroid to its
-    spacer face, divided by the misfit compliance d lambda / dF_p of the reference state.
+
+def test_warmer_nut1_changes_preload(bench, capsys):
+    """Nut 1 warmer than nut 2 (and screw) by 1 K, with and without radial growth.
+
+    Reference section 6.3 describes the warmer nut losing contact and the other nut carrying the
+    higher normal forces, "resulting in a compressive force".  A free nut pair under a load of
+    0 N cannot do that: the two nuts' axial ball forces are tied by equilibrium (nut 1 - nut 2
+    = F), so both preloads move together.  Axially, the warmer nut 1 lengthens the path ball zone
+    -> spacer face, which acts as a longer spacer: the preload rises.  Size check: alpha dT times
+    the distance from nut 1's ball centroid to its spacer face, divided by the misfit compliance
+    d lambda / dF_p of the reference state.  Radial growth takes part of that back (nut 1's
+    raceway grows away from its balls), but on this geometry the axial path wins.
     """
     lay = beam.layout(bench)
-    r = beam.solve(bench, uniform_T(bench, lay, {"nut1": 1.0}), lay)
-    dP = {n: r.preload_N[n]["after"] - r.preload_N[n]["before"] for n in ("nut1", "nut2")}
+    T = uniform_T(bench, lay, {"nut1": 1.0})
+    r = beam.solve(bench, T, lay)
+    rr = beam.solve(bench, T, lay, radial_factor=1.0)
+    dP, dPr = _preload_change_N(r), _preload_change_N(rr)
     with capsys.disabled():
         print(f"\nnut 1 +1 K: preload change nut1 {dP['nut1']:+.2f} N, nut2 {dP['nut2']:+.2f} N; "
-              f"sensor shift at 0 N {r.displacement_um[0]:+.3f} um")
-    assert dP["nut1"] > 0 and dP["nut2"] > 0
-    assert dP["nut1"] == pytest.approx(dP["nut2"], rel=1e-9)
+              f"sensor shift at 0 N {r.displacement_um[0]:+.3f} um; with radial growth "
+              f"{dPr['nut1']:+.2f} N, {dPr['nut2']:+.2f} N, shift {rr.displacement_um[0]:+.3f} um")
+    for d in (dP, dPr):
+        assert d["nut1"] > 0 and d["nut2"] > 0
+        assert d["nut1"] == pytest.approx(d["nut2"], rel=1e-9)
+    assert dPr["nut1"] < dP["nut1"]
     lo, hi = beam.solve(bench.with_preload(4190.0)), beam.solve(bench.with_preload(4210.0))
     dlam_dF_um = (hi.misfit_um - lo.misfit_um) / 20.0
     alpha = bench.material_of("nut1").thermal_expansion_per_K
     arm_um = (bench.nut1.x_end_mm - lay.ball_x_m["nut1"].mean() * 1e3) * 1e3
     assert dP["nut1"] == pytest.approx(alpha * 1.0 * arm_um / dlam_dF_um, rel=0.05)
+    # radial part: an approach offset delta_r on nut 1's balls alone acts, for a nearly symmetric
+    # pair, as half of it on both nuts, i.e. a misfit change delta_r / c
+    system = build_system(bench, lay, hertz.ball_contact(bench))
+    dT = np.zeros(len(system.dof))
+    o = system.offsets["nut1"]
+    dT[o : o + len(lay.nodes_x_m["nut1"])] = 1.0
+    d_r_um = system.radial_approach_m(dT)[system.ball_nut == "nut1"].mean() * 1e6
+    c = system.contact.axial_factor
+    assert dPr["nut1"] - dP["nut1"] == pytest.approx(d_r_um / c / dlam_dF_um, rel=0.06)
     # nut 1's flange (the sensor) moves toward -x against its own ball zone
-    assert r.displacement_um[0] < 0
+    assert r.displacement_um[0] < 0 and rr.displacement_um[0] < 0
+
+
+# ----------------------------------------------------------------------------- radial growth
+def _groove_interference_m(bench, dT_s, dT_n, dT_b):
+    """Exact interference change of one ball from the groove geometry scaled by free growth.
+
+    Section through the ball centre B = (R_p, 0) in (r, x): the screw groove's curvature centre
+    sits at B + (r_s - D/2) n, the nut's at B - (r_n - D/2) n, n = (cos a, sin a); unloaded, their
+    distance is A_0 = r_s + r_n - D.  Each body scales about the axis (r) and the ball's section
+    (x) by 1 + alpha dT, its groove radius with it; the ball diameter by its own rise.
+    """
+    a = math.radians(bench.contact.contact_angle_deg)
+    D = bench.balls.diameter_mm * 1e-3
+    Rp = 0.5e-3 * bench.screw.pitch_diameter_mm
+    rs, rn = bench.contact.screw_conformity * D, bench.contact.nut_conformity * D
+    al = bench.material_of("screw").thermal_expansion_per_K
+    n = np.array([math.cos(a), math.sin(a)])
+    B = np.array([Rp, 0.0])
+    Cs, Cn = B + (rs - 0.5 * D) * n, B - (rn - 0.5 * D) * n
+    gs, gn, gb = 1 + al * dT_s, 1 + al * dT_n, 1 + al * dT_b
+    before = np.linalg.norm(Cs - Cn) - (rs + rn - D)
+    after = np.linalg.norm(gs * Cs - gn * Cn) - (gs * rs + gn * rn - gb * D)
+    return after - before
+
+
+@pytest.mark.parametrize("dT_s, dT_n", [(0.0, 1.0), (1.0, 0.0), (0.7, 1.9), (3.0, 3.0)])
+def test_radial_approach_matches_exact_groove_geometry(bench, dT_s, dT_n):
+    lay = beam.layout(bench)
+    system = build_system(bench, lay, hertz.ball_contact(bench))
+    dT = np.zeros(len(system.dof))
+    o = system.offsets["screw"]
+    dT[o : o + len(lay.nodes_x_m["screw"])] = dT_s
+    for nut in ("nut1", "nut2"):
+        o = system.offsets[nut]
+        dT[o : o + len(lay.nodes_x_m[nut])] = dT_n
+    got = system.radial_approach_m(dT)
+    exact = _groove_interference_m(bench, dT_s, dT_n, 0.5 * (dT_s + dT_n))
+    # the linearisation drops the turn of the centre line (the contact-angle change),
+    # |dC_perp|^2 / (2 A_0) with dC_perp ~ alpha dT R_p sin a: 1.7e-4 of the result at 1 K
+    scale = 11.5e-6 * 20e-3 * max(abs(dT_s), abs(dT_n))
+    np.testing.assert_allclose(got, exact, rtol=0, atol=5e-4 * scale)
+    if dT_s == dT_n:  # uniform rise: no change but the second-order remainder
+        assert np.max(np.abs(got)) < 1e-20
+    if dT_n > dT_s:  # a nut warmer than the screw loses interference
+        assert np.all(got < 0)
+
+
+def test_radial_growth_leaves_a_uniform_rise_stress_free(bench, bench_result):
+    lay = beam.layout(bench)
+    r = beam.solve(bench.with_value("beam.radial_thermal_growth", True), uniform_T(bench, lay, {c: 5.0 for c in lay.components}), lay)
+    for nut in ("nut1", "nut2"):
+        assert r.preload_N[nut]["after"] == pytest.approx(r.preload_N[nut]["before"], rel=1e-9)
+    np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-7)
+
+
+def test_radial_growth_switch_and_factor_agree(bench):
+    """``beam.radial_thermal_growth = true`` is radial_factor 1; the change is linear in the factor
+    for a small field (the contact law is smooth at the preload)."""
+    lay = beam.layout(bench)
+    T = uniform_T(bench, lay, {"screw": 0.2, "nut1": 0.5, "nut2": 0.3, "spacer": 0.4})
+    on = beam.solve(bench.with_value("beam.radial_thermal_growth", True), T, lay)
+    one = beam.solve(bench, T, lay, radial_factor=1.0)
+    assert on.preload_N["nut1"]["after"] == pytest.approx(one.preload_N["nut1"]["after"], rel=1e-12)
+    P = [beam.solve(bench, T, lay, radial_factor=f).preload_N["nut1"]["after"] for f in (0.0, 1.0, 2.0)]
+    assert P[2] - P[1] == pytest.approx(P[1] - P[0], rel=0.02)
+    with pytest.raises(beam.BeamInputError, match="radial_factor"):
+        beam.solve(bench, T, lay, radial_factor=float("nan"))
 
 
 def test_warmer_screw_lowers_preload(bench):
