@@ -30,7 +30,7 @@ def _perturbations(items) -> dict:
     out = {}
     for item in items or ():
         if "=" not in item:
-            raise ValueError(f"--perturb {item!r}: expected FIELD=VALUE, e.g. nut1.length_mm=94")
+            raise ValueError(f"--perturb {item!r}: expected FIELD=VALUE, e.g. nut2.length_mm=78")
         k, v = item.split("=", 1)
         out[k.strip()] = _parse_value(v.strip())
     return out

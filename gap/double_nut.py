@@ -6,7 +6,9 @@ preload sets delta_1 + delta_2 = I (the interference); the external axial force 
 in equilibrium when F_1(s) - F_2(I - s) = F, s = delta_1.  At F = 0 with the nominal
 interference each nut carries the preload (the reference's "reference position with no load").
 Temperature enters as a change of I (axial growth of the nut pair against the screw) and as a
-radial interference per nut; the displacement sensor reads s - s_ref plus the elastic and
+radial interference per nut.  :mod:`gap.forward` calls it with the beam model's sign convention
+(a tensile, negative load on nut 1 is ``-F`` here, pressing nut 1 onto its balls), so the sensor
+reads -(s - s_ref) (more approach moves nut 1 toward -x against the screw) plus the elastic and
 thermal stretch between the sensor and nut 1's ball centroid.
 
 Why this is not :func:`beam.solve`: the beam model resolves every ball on elastic screw and nut

@@ -202,7 +202,10 @@ class ForwardModel:
         for nut in ("nut1", "nut2"):
             a, b = (v * mm for v in s.thread_range_mm(nut))
             rad.append(radial * alpha["screw"] * r0 * (dT("screw", a, b) - dT(nut, a, b)) * proj)
-        res = solve_double_nut(force_N, C1, C2, d01 + d02 + grow, rad[0], rad[1])
+        # sign convention of beam.solve: a tensile (negative) load presses nut 1 onto its balls,
+        # and more approach of nut 1 moves it toward -x against the screw (a negative reading)
+        force = np.asarray(force_N, dtype=float)
+        res = solve_double_nut(-force, C1, C2, d01 + d02 + grow, rad[0], rad[1])
         # sensor path: nut 1 from its flange to the ball centroid and the screw from there back to
         # the sensor carry the load (bar: delta = F L / (E A)); both also grow thermally
         E = s.material_of("screw").youngs_modulus_GPa * 1e9
@@ -211,9 +214,9 @@ class ForwardModel:
         An = math.pi / 4.0 * ((s.nut1.outer_diameter_mm * mm) ** 2 - (s.nut1.bore_diameter_mm * mm) ** 2)
         lo, hi = min(xs, c1), max(xs, c1)
         Ls = c1 - xs
-        elastic = np.asarray(force_N, dtype=float) * Ls * (1.0 / (E * As) + 1.0 / (En * An))
+        elastic = force * Ls * (1.0 / (E * As) + 1.0 / (En * An))
         thermal = -Ls * (alpha["nut1"] * dT("nut1", lo, hi) - alpha["screw"] * dT("screw", lo, hi))
-        u = res.delta1_m - d01 + elastic + thermal
+        u = -(res.delta1_m - d01) + elastic + thermal
         return u * 1e6 + eff.sensor_offset_um, res
 
     # ------------------------------------------------------------------ the chain

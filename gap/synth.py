@@ -113,7 +113,7 @@ def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict |
     Parameters
     ----------
     perturb : dict, optional
-        spec field -> value (``{"nut1.length_mm": 94.0}``), for data the catalogue cannot explain.
+        spec field -> value (``{"nut2.length_mm": 78.0}``), for data the catalogue cannot explain.
     jitter : bool
         draw the nuisance parameters uniformly within their tolerances.
     backend : str

@@ -49,8 +49,11 @@ def test_hidden_effect_is_found(bench, tmp_path, effects, seed):
 
 
 def test_perturbed_spec_is_not_explained(bench, tmp_path):
-    """A nut 1 that is 10 mm longer than the spec says: no catalogued effect explains the data."""
-    write_synth(tmp_path / "m", synthesize(bench, None, seed=21, perturb={"nut1.length_mm": 94.0}))
+    """A nut 2 that is 10 mm longer than the spec says: no catalogued effect explains the data.
+
+    Measured: chi2 364 (seed 21) and 406 (seed 22) against a noise limit of 98.7.  A 10 mm longer
+    nut 1 is no such case: a 3-4 % convection change absorbs most of it (chi2 93-123)."""
+    write_synth(tmp_path / "m", synthesize(bench, None, seed=21, perturb={"nut2.length_mm": 78.0}))
     d = diagnose(bench, load_campaign(tmp_path / "m", bench), heldout=False)
     assert d.verdict == "unexplained" and d.best == []
     assert d.chi2_after > d.noise_level["chi2_noise_limit"]

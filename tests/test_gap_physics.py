@@ -12,6 +12,7 @@ import spec as spec_mod
 from beam.hertz import nut_axial_constant
 from gap.bench_thermal import build_responses, station_grid_m
 from gap.double_nut import preload_approach_m, solve_double_nut
+from gap.effects import effect_inputs
 from gap.forward import ForwardModel
 from gap.synth import design_campaign
 
@@ -150,6 +151,52 @@ def test_reduced_model_agrees_with_the_pipeline_stages(bench):
     Fp = bench.preload.force_N
     tid = c.tests[1].id
     assert np.sign(p.preload_N[tid][0] - Fp) == np.sign(r.preload_N[tid][0] - Fp)
+
+
+@pytest.fixture(scope="module")
+def two_structures(bench):
+    """The reduced model and the 1d pipeline backend (beam.solve) on one campaign."""
+    from gap.pipeline_backend import PipelineForwardModel
+    from gap.synth import default_tests
+
+    c = design_campaign(bench, tests=default_tests(bench)[:1])
+    return c, ForwardModel(bench, c), PipelineForwardModel(bench, c, thermal="1d")
+
+
+def _uniform_profiles(bench, rise):
+    T0 = bench.operation.ref_temperature_C
+    return {p: (np.array([0.0, 1.0]), np.full(2, T0 + rise.get(p, 0.0))) for p in bench.parts}
+
+
+def test_reduced_double_nut_carries_tension_on_nut_1(bench, two_structures):
+    """Same sign convention as beam.solve: a tensile (negative) load presses nut 1 onto its balls
+    (reference section 6.1, Figure 33: nut 1 carries the tensile load) and reads negative."""
+    c, fm, _ = two_structures
+    F = np.array([0.0, -1000.0, -3000.0])
+    u, res = fm.structural(c.tests[0], effect_inputs(None), _uniform_profiles(bench, {}), F)
+    np.testing.assert_allclose(res.force1_N - res.force2_N, -F, rtol=0, atol=1e-6)
+    assert np.all(np.diff(u) < 0)
+
+
+@pytest.mark.parametrize("rise", [{"nut1": 1.0}, {"nut2": 1.0}, {"screw": 1.0}, {"spacer": 1.0}])
+@pytest.mark.parametrize("radial", [0.0, 1.0])
+def test_reduced_thermal_reading_shift_agrees_with_the_beam(bench, two_structures, rise, radial):
+    """Independent implementations of the thermal shift of the reading: the rigid double nut with
+    its lever arms against beam.solve (elastic bars, every ball), on the same temperatures.
+
+    Measured (um, 0 N, beam / reduced): nut 1 +1 K -0.62 / -0.68 (radial -0.76 / -0.79), nut 2
+    -0.14 / -0.20 (radial -0.06 / -0.08), screw +0.81 / +0.94 (radial +0.87 / +0.94), spacer
+    -0.05 / -0.07.  Same sign everywhere; the rigid bodies differ by up to 0.13 um (16 %)."""
+    c, fm, fb = two_structures
+    t = c.tests[0]
+    F = np.array([0.0, -1500.0, -3000.0])
+    on = effect_inputs({"radial_expansion": {"factor": radial}} if radial else None)
+    off = effect_inputs(None)
+    hot, cold = _uniform_profiles(bench, rise), _uniform_profiles(bench, {})
+    ub = fb.structural(t, on, hot, F)[0] - fb.structural(t, off, cold, F)[0]
+    ur = fm.structural(t, on, hot, F)[0] - fm.structural(t, off, cold, F)[0]
+    assert np.all(np.sign(ub) == np.sign(ur))
+    np.testing.assert_allclose(ur, ub, rtol=0.2, atol=0.07)
 
 
 def test_3d_backend_superposition_matches_a_direct_solve(bench):
