@@ -291,14 +291,12 @@ def test_warmer_nut1_changes_preload(bench, capsys):
 
 
 # ----------------------------------------------------------------------------- radial growth
-def _groove_interference_m(bench, dT_s, dT_n, dT_b):
-    """Exact interference change of one ball from the groove geometry scaled by free growth.
+def _groove_centres(bench, dT_s, dT_n):
+    """Screw and nut groove curvature centres (r, x) [m] of one ball after free growth.
 
-    Section through the ball centre B = (R_p, 0) in (r, x): the screw groove's curvature centre
-    sits at B + (r_s - D/2) n, the nut's at B - (r_n - D/2) n, n = (cos a, sin a); unloaded, their
-    distance is A_0 = r_s + r_n - D.  Each body scales about the axis (r) and the ball's section
-    (x) by 1 + alpha dT, its groove radius with it; the ball diameter by its own rise.
-    """
+    Section through the ball centre B = (R_p, 0): the screw groove's centre sits at
+    B + (r_s - D/2) n, the nut's at B - (r_n - D/2) n, n = (cos a, sin a).  Each body scales about
+    the axis (r) and the ball's section (x) by 1 + alpha dT."""
     a = math.radians(bench.contact.contact_angle_deg)
     D = bench.balls.diameter_mm * 1e-3
     Rp = 0.5e-3 * bench.screw.pitch_diameter_mm
@@ -306,10 +304,39 @@ def _groove_interference_m(bench, dT_s, dT_n, dT_b):
     al = bench.material_of("screw").thermal_expansion_per_K
     n = np.array([math.cos(a), math.sin(a)])
     B = np.array([Rp, 0.0])
-    Cs, Cn = B + (rs - 0.5 * D) * n, B - (rn - 0.5 * D) * n
+    return (1 + al * dT_s) * (B + (rs - 0.5 * D) * n), (1 + al * dT_n) * (B - (rn - 0.5 * D) * n)
+
+
+def test_radial_growth_turns_the_contact_line_little(bench, capsys):
+    """The contact-angle change a warmer nut causes (dropped by the fixed-angle beam model): the
+    line between the groove centres turns by about alpha dT R_p sin(a) / A_0 per kelvin, and the
+    normal force at a fixed axial force changes by cot(a) times that."""
+    Cs0, Cn0 = _groove_centres(bench, 0.0, 0.0)
+    Cs1, Cn1 = _groove_centres(bench, 0.0, 1.0)
+    ang = [math.atan2(*(Cs - Cn)[::-1]) for Cs, Cn in ((Cs0, Cn0), (Cs1, Cn1))]
+    d_alpha = ang[1] - ang[0]
+    a = math.radians(bench.contact.contact_angle_deg)
+    A0 = (bench.contact.screw_conformity + bench.contact.nut_conformity - 1.0) * bench.balls.diameter_mm * 1e-3
+    estimate = 11.5e-6 * 0.5e-3 * bench.screw.pitch_diameter_mm * math.sin(a) / A0
+    with capsys.disabled():
+        print(f"\nnut +1 K: contact line turns by {d_alpha:.3e} rad, normal force at fixed axial force "
+              f"{-d_alpha / math.tan(a) * 100:+.3f} %")
+    assert d_alpha > 0  # the nut groove grows outward: the line turns toward the axis direction
+    assert d_alpha == pytest.approx(estimate, rel=0.02)
+
+
+def _groove_interference_m(bench, dT_s, dT_n, dT_b):
+    """Exact interference change of one ball from the groove geometry scaled by free growth:
+    the centres of :func:`_groove_centres` (unloaded distance A_0 = r_s + r_n - D), each groove
+    radius grown with its body, the ball diameter with its own rise."""
+    D = bench.balls.diameter_mm * 1e-3
+    rs, rn = bench.contact.screw_conformity * D, bench.contact.nut_conformity * D
+    al = bench.material_of("screw").thermal_expansion_per_K
     gs, gn, gb = 1 + al * dT_s, 1 + al * dT_n, 1 + al * dT_b
+    Cs, Cn = _groove_centres(bench, 0.0, 0.0)
+    Cs1, Cn1 = _groove_centres(bench, dT_s, dT_n)
     before = np.linalg.norm(Cs - Cn) - (rs + rn - D)
-    after = np.linalg.norm(gs * Cs - gn * Cn) - (gs * rs + gn * rn - gb * D)
+    after = np.linalg.norm(Cs1 - Cn1) - (gs * rs + gn * rn - gb * D)
     return after - before
 
 
