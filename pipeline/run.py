@@ -255,6 +255,7 @@ def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict
             for nut in ("nut1", "nut2") if "thermal" in results
         },
         "stiffness": stiffness_rows,
+        "beam_model": {"bodies": s.beam.bodies, "radial_thermal_growth": s.beam.radial_thermal_growth},
         "thermal_solver": info,
         "mesh": {"nodes": mesh.n_nodes, "tetrahedra": mesh.n_tets},
         "timings_s": {k: round(v, 4) for k, v in timings.items()},
