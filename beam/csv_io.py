@@ -11,7 +11,7 @@ from .layout import NUTS
 CASES = ("isothermal", "thermal")
 LOAD_DISPLACEMENT_COLUMNS = ("case", "force_N", "displacement_um")
 STIFFNESS_COLUMNS = ("case", "force_N", "displacement_um", "secant_N_per_um", "tangent_N_per_um")
-BALL_LOADS_COLUMNS = ("case", "force_N", "nut", "ball", "x_mm", "normal_load_N")
+BALL_LOADS_COLUMNS = ("case", "force_N", "nut", "ball", "x_mm", "normal_load_N", "axial_load_N")
 
 
 def _checked(results) -> list:
@@ -64,11 +64,12 @@ def write_stiffness_csv(path, results) -> Path:
 
 
 def write_ball_loads_csv(path, results) -> Path:
-    """``ball_loads.csv``: case, force_N, nut, ball, x_mm, normal_load_N (ball numbered from 0)."""
+    """``ball_loads.csv``: case, force_N, nut, ball, x_mm, normal_load_N, axial_load_N (ball numbered from 0)."""
     rows = []
     for case, r in _checked(results):
         for k, f in enumerate(r.force_N):
             for nut in NUTS:
-                for b, (x, q) in enumerate(zip(r.ball_x_mm[nut], r.ball_normal_load_N[nut][k])):
-                    rows.append((case, _num(f), nut, b, _num(x), _num(q)))
+                loads = zip(r.ball_x_mm[nut], r.ball_normal_load_N[nut][k], r.ball_axial_load_N[nut][k])
+                for b, (x, q, qa) in enumerate(loads):
+                    rows.append((case, _num(f), nut, b, _num(x), _num(q), _num(qa)))
     return _write(path, BALL_LOADS_COLUMNS, rows)

@@ -33,6 +33,8 @@ class BeamResult:
         tangent matrix)
     ball_x_mm : dict nut -> ndarray (n_balls,)
     ball_normal_load_N : dict nut -> ndarray (n_steps, n_balls)
+    ball_axial_load_N : dict nut -> ndarray (n_steps, n_balls), the axial share F_n sin(a) cos(phi)
+        of each ball's normal load (reference eq. 3.17; a per-ball a with the varying contact angle)
     node_x_mm : dict component -> ndarray (n_i,)
     node_displacement_um : dict component -> ndarray (n_steps, n_i), from the isothermal
         preloaded reference state [um]
@@ -58,6 +60,7 @@ class BeamResult:
     tangent_N_per_um: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ball_x_mm: dict = field(default_factory=dict)
     ball_normal_load_N: dict = field(default_factory=dict)
+    ball_axial_load_N: dict = field(default_factory=dict)
     node_x_mm: dict = field(default_factory=dict)
     node_displacement_um: dict = field(default_factory=dict)
     preload_N: dict = field(default_factory=dict)

@@ -69,7 +69,9 @@ def temperature_rise_K(spec, lay: BeamLayout, system: BeamSystem, temperatures) 
 
 
 def _reference_state(system: BeamSystem, spec, tol, maxit):
-    """Solve (q, lambda) with no external load and nut 2 carrying the axial preload."""
+    """Solve (q, lambda) with no external load and nut 2 carrying the axial preload.
+
+    The start is the rigid-body estimate at the nominal contact angle."""
     c = system.contact.axial_factor
     K = system.contact.K_N_per_m15
     Fp = spec.preload.force_N
@@ -84,28 +86,29 @@ def _reference_state(system: BeamSystem, spec, tol, maxit):
 
     def fun(x):
         q, lam = x[:-1], x[-1]
-        r, Q, kQ = system.internal_force(q, lam, zero)
-        pre = c * Q[on2].sum() - Fp
-        Kt = system.tangent(kQ)
-        b = system.PT @ (0.5 * c * c * kQ)  # dR/dlambda
-        g = P2.T @ (c * c * kQ[on2])  # d pre / dq
-        h = 0.5 * c * c * kQ[on2].sum()
+        r, st = system.internal_force(q, lam, zero)
+        pre = (st.axial * st.Q_N)[on2].sum() - Fp
+        Kt = system.tangent(st.weight)
+        b = system.PT @ (0.5 * st.weight)  # dR/dlambda
+        g = P2.T @ st.weight[on2]  # d pre / dq
+        h = 0.5 * st.weight[on2].sum()
         J = sp.bmat([[Kt, b[:, None]], [g[None, :], np.array([[h]])]], format="csc")
         return np.append(r, pre), J
 
     return newton(fun, x0, tol, maxit)
 
 
-def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit, off_from=0.0, off_to=0.0):
-    """Continuation from load vector f_from to f_to (and ball approach offsets off_from to off_to)
-    in n_increments, halving failed increments.
+def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit, growth=None):
+    """Continuation from load vector f_from to f_to in n_increments, halving failed increments.
+
+    ``growth``: None, or the pair (from, to) of groove growths (3, n_balls) marched along.
 
     Returns (q, outcome of the last Newton solve, iterations per increment, failed_fraction).
     """
-    def fun_at(f, off):
+    def fun_at(f, g):
         def fun(x):
-            r, Q, kQ = system.internal_force(x, lam, f, off)
-            return r, system.tangent(kQ), system.roundoff_floor_N(x, f, Q)
+            r, st = system.internal_force(x, lam, f, g)
+            return r, system.tangent(st.weight), system.roundoff_floor_N(x, f, st)
 
         return fun
 
@@ -117,7 +120,8 @@ def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit, off_from=0.0,
     while t < 1.0 - 1e-12:
         t_new = min(1.0, t + dt)
         f = f_from + t_new * (f_to - f_from)
-        out = newton(fun_at(f, off_from + t_new * (off_to - off_from)), q, tol, maxit)
+        g = None if growth is None else growth[0] + t_new * (growth[1] - growth[0])
+        out = newton(fun_at(f, g), q, tol, maxit)
         if out.converged:
             q, t = out.x, t_new
             iters.append(out.iterations)
@@ -169,24 +173,22 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     if not ref.converged:
         return BeamResult(False, f"reference state: {ref.message}", "reference state", ref.residual, reference_iterations=ref.iterations, **base)
     q_ref, lam = ref.x[:-1], float(ref.x[-1])
-    Q_ref, _ = system.ball_state(q_ref, lam)
-    before = system.axial_preload_N(Q_ref)
+    before = system.axial_preload_N(system.ball_state(q_ref, lam))
 
     zero = np.zeros(system.n)
     f_th = system.thermal_load(dT) if dT is not None else zero
-    off_th = radial_factor * system.radial_approach_m(dT) if dT is not None and radial_factor != 0.0 else 0.0
+    g_th = radial_factor * system.growth_m(dT) if dT is not None and radial_factor != 0.0 else None
     q = q_ref
     thermal_iters: list[int] = []
     if dT is not None:
         q, out, thermal_iters, failed = _march(system, q, lam, zero, f_th, spec.beam.thermal_increments, tol, maxit,
-                                               0.0, off_th)
+                                               None if g_th is None else (0.0 * g_th, g_th))
         if failed is not None:
             return BeamResult(
                 False, f"thermal load: {out.message}", f"thermal load at {failed:.4g} of full", out.residual,
                 reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters), misfit_um=lam * 1e6, **base,
             )
-    Q_th, _ = system.ball_state(q, lam, off_th)
-    after = system.axial_preload_N(Q_th)
+    after = system.axial_preload_N(system.ball_state(q, lam, g_th))
     preload = {n: {"before": before[n], "after": after[n]} for n in NUTS}
 
     e_load = system.unit_load("nut1", lay.load_x_m)
@@ -203,10 +205,11 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     d_ref = sensor(u_ref)
     forces = np.asarray(spec.loads.force_N, dtype=float)
     F_prev = 0.0
-    rec = {"iters": [], "disp": [], "tan": [], "Q": [], "u": [], "spacer": []}
+    rec = {"iters": [], "disp": [], "tan": [], "Q": [], "Qax": [], "u": [], "spacer": []}
     sp_elems = system.elem_component == "spacer"
     for k, F in enumerate(forces):
-        q, out, iters, failed = _march(system, q, lam, F_prev * e_load + f_th, F * e_load + f_th, 1, tol, maxit, off_th, off_th)
+        q, out, iters, failed = _march(system, q, lam, F_prev * e_load + f_th, F * e_load + f_th, 1, tol, maxit,
+                                       None if g_th is None else (g_th, g_th))
         if failed is not None:
             return BeamResult(
                 False, f"load step {k} ({F:g} N): {out.message}", f"load step {k} ({F:g} N)", out.residual,
@@ -214,13 +217,14 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
                 iterations=tuple(rec["iters"]), misfit_um=lam * 1e6, **base,
             )
         F_prev = F
-        Q, kQ = system.ball_state(q, lam, off_th)
+        st = system.ball_state(q, lam, g_th)
         u = system.expand(q)
-        v = system.expand(np.atleast_1d(linear_solve(system.tangent(kQ), e_load)))
+        v = system.expand(np.atleast_1d(linear_solve(system.tangent(st.weight), e_load)))
         rec["iters"].append(int(sum(iters)))
         rec["disp"].append(sensor(u) - d_ref)
         rec["tan"].append(1.0 / sensor(v))
-        rec["Q"].append(Q)
+        rec["Q"].append(st.Q_N)
+        rec["Qax"].append(st.axial * st.Q_N)
         rec["u"].append(u - u_ref)
         ef = system.element_force_N(u, dT)
         rec["spacer"].append(float(-ef[sp_elems].mean()) if sp_elems.any() and not system.rigid else float("nan"))
@@ -231,6 +235,7 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
         with np.errstate(divide="ignore", invalid="ignore"):
             secant[1:] = (forces[1:] - forces[0]) / (disp[1:] - disp[0])
     Qs = np.asarray(rec["Q"]).reshape(len(forces), system.n_balls)
+    Qa = np.asarray(rec["Qax"]).reshape(len(forces), system.n_balls)
     U = np.asarray(rec["u"]).reshape(len(forces), len(system.dof))
     comps = lay.components
     res = BeamResult(
@@ -240,6 +245,7 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
         tangent_N_per_um=np.asarray(rec["tan"]) * 1e-6,
         ball_x_mm={n: lay.ball_x_m[n] * 1e3 for n in NUTS},
         ball_normal_load_N={n: Qs[:, system.ball_nut == n] for n in NUTS},
+        ball_axial_load_N={n: Qa[:, system.ball_nut == n] for n in NUTS},
         node_x_mm={c: lay.nodes_x_m[c] * 1e3 for c in comps},
         node_displacement_um={c: U[:, system.offsets[c] : system.offsets[c] + len(lay.nodes_x_m[c])] * 1e6 for c in comps},
         preload_N=preload, spacer_force_N=np.asarray(rec["spacer"]), misfit_um=lam * 1e6, **base,

@@ -16,7 +16,9 @@ on opposite flanks), axial factor c = sin(alpha) cos(phi) (reference eq. 3.17):
     delta_b = c (sigma (u_n - u_s) + lambda / 2),  Q_b = K max(delta_b, 0)^(3/2)
 
 lambda is the preload misfit (the spacer's oversize shared by the two nuts).  The ball pushes the
-nut with -sigma c Q_b and the screw with +sigma c Q_b.
+nut with -sigma c Q_b and the screw with +sigma c Q_b.  With ``contact.contact_angle_model =
+"varying"`` the contact angle follows the groove-centre geometry and c becomes c_b per ball
+(:meth:`BeamSystem.ball_state`).
 
 Radial thermal growth (optional, ``spec.beam.radial_thermal_growth``; the gap catalogue's
 ``radial_expansion``) adds a fixed approach delta_r,b to each ball.  The interference of a ball is
@@ -35,6 +37,8 @@ expansion coefficient (as the Hertz constants take the screw's material for the 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -42,6 +46,16 @@ from .errors import BeamInputError
 from .layout import NUTS, BeamLayout, element_midpoints_m, section_area_m2
 
 FLANK = {"nut1": -1.0, "nut2": 1.0}
+
+
+@dataclass(frozen=True)
+class BallState:
+    """Per ball: normal load Q_N [N], axial factor (axial force / Q), and weight, the axial
+    stiffness d(axial force)/d(axial relative approach) [N/m]."""
+
+    Q_N: np.ndarray
+    axial: np.ndarray
+    weight: np.ndarray
 
 
 class BeamSystem:
@@ -136,10 +150,17 @@ class BeamSystem:
         self.ball_sign = np.concatenate(sg)
         self.ball_nut = np.concatenate(lab)
         self.n_balls = len(self.ball_sign)
-        # radial growth: R_p cos(alpha) and D/2 [m], expansion coefficients per ball
-        ca = np.cos(np.radians(spec.contact.contact_angle_deg))
-        self.radial_arm_m = 0.5e-3 * spec.screw.pitch_diameter_mm * ca
-        self.half_ball_m = 0.5e-3 * spec.balls.diameter_mm
+        # groove geometry of the contact plane (Harris: groove curvature centres, A_0 = (f_s + f_n - 1) D)
+        a0 = np.radians(spec.contact.contact_angle_deg)
+        D = 1e-3 * spec.balls.diameter_mm
+        Rp = 0.5e-3 * spec.screw.pitch_diameter_mm
+        r_s, r_n = spec.contact.screw_conformity * D, spec.contact.nut_conformity * D
+        self.groove = dict(
+            cos_a=float(np.cos(a0)), sin_a=float(np.sin(a0)), cos_phi=float(np.cos(spec.lead_angle_rad)),
+            half_D_m=0.5 * D, r_s_m=r_s, r_n_m=r_n, A0_m=r_s + r_n - D,
+            R_Cs_m=Rp + (r_s - 0.5 * D) * np.cos(a0), R_Cn_m=Rp - (r_n - 0.5 * D) * np.cos(a0),
+        )
+        self.varying_angle = spec.contact.contact_angle_model == "varying"
         self.ball_alpha_screw = spec.material_of("screw").thermal_expansion_per_K
         self.ball_alpha_nut = np.array([spec.material_of(n).thermal_expansion_per_K for n in self.ball_nut])
         # balls x unknowns incidence: d(delta)/du = c * P
@@ -191,38 +212,71 @@ class BeamSystem:
         return self.reduce_vector(nodes)
 
     # ------------------------------------------------------------------ balls
-    def radial_approach_m(self, dT_nodes_K: np.ndarray) -> np.ndarray:
-        """Approach delta_r,b [m] per ball from radial thermal growth (module docstring).
+    def growth_m(self, dT_nodes_K: np.ndarray) -> np.ndarray:
+        """Free thermal growth of each ball's groove geometry [m], shape (3, n_balls).
 
+        Rows: dR, the growth of the radial distance between the screw's and the nut's groove
+        centres (alpha_s dT_s R_Cs - alpha_n dT_n R_Cn); dX, the growth of their distance along the
+        axis in the contact plane (each groove profile scales about the ball's section:
+        sin(a) [alpha_s dT_s (r_s - D/2) + alpha_n dT_n (r_n - D/2)]); dA0, the growth of the
+        unloaded distance A_0 = r_s + r_n - D (alpha_s dT_s r_s + alpha_n dT_n r_n - alpha_b dT_b D).
         ``dT_nodes_K``: nodal temperature rise (n_nodes,).  Rigid bodies do not grow: zeros.
         """
         if self.rigid:
-            return np.zeros(self.n_balls)
+            return np.zeros((3, self.n_balls))
+        g = self.groove
         dTs, dTn = dT_nodes_K[self.ball_screw_node], dT_nodes_K[self.ball_nut_node]
-        dTb = 0.5 * (dTs + dTn)
-        a_s = self.ball_alpha_screw
-        return (a_s * dTs * (self.radial_arm_m - self.half_ball_m) - self.ball_alpha_nut * dTn * (self.radial_arm_m + self.half_ball_m)
-                + a_s * dTb * 2.0 * self.half_ball_m)
+        es, en = self.ball_alpha_screw * dTs, self.ball_alpha_nut * dTn
+        eb = self.ball_alpha_screw * 0.5 * (dTs + dTn)  # the ball at the mean of its raceways
+        dR = es * g["R_Cs_m"] - en * g["R_Cn_m"]
+        dX = g["sin_a"] * (es * (g["r_s_m"] - g["half_D_m"]) + en * (g["r_n_m"] - g["half_D_m"]))
+        dA0 = es * g["r_s_m"] + en * g["r_n_m"] - eb * 2.0 * g["half_D_m"]
+        return np.array([dR, dX, dA0])
 
-    def approach_m(self, q: np.ndarray, misfit_m: float, offset_m=0.0) -> np.ndarray:
-        """Ball approaches delta_b [m], shape (n_balls,); ``offset_m``: fixed extra approach per ball."""
-        c = self.contact.axial_factor
-        return c * (self.P @ q + 0.5 * misfit_m) + offset_m
+    def radial_approach_m(self, dT_nodes_K: np.ndarray) -> np.ndarray:
+        """Approach delta_r,b [m] per ball from radial thermal growth, linearised (module docstring):
+        cos(a) dR + sin(a) dX - dA0."""
+        dR, dX, dA0 = self.growth_m(dT_nodes_K)
+        g = self.groove
+        return g["cos_a"] * dR + g["sin_a"] * dX - dA0
 
-    def ball_state(self, q: np.ndarray, misfit_m: float, offset_m=0.0):
-        """(Q [N], dQ/ddelta [N/m]) per ball."""
-        return self.contact.load_and_stiffness(self.approach_m(q, misfit_m, offset_m))
+    def ball_state(self, q: np.ndarray, misfit_m: float, growth_m: np.ndarray | None = None) -> BallState:
+        """Normal load, axial factor and axial stiffness of every ball.
 
-    def internal_force(self, q, misfit_m, f_thermal, offset_m=0.0):
-        """Residual part K u - f_th + ball reactions [N], and ball loads Q and stiffness."""
-        Q, kQ = self.ball_state(q, misfit_m, offset_m)
-        c = self.contact.axial_factor
-        return self.K_bar @ q - f_thermal + self.PT @ (c * Q), Q, kQ
+        ``growth_m``: (3, n_balls) from :meth:`growth_m` (None: no growth).  With
+        ``contact.contact_angle_model = "fixed"`` the approach is delta = c s + delta_r (s the
+        axial relative approach sigma (u_n - u_s) + lambda / 2, c = sin(a) cos(phi)).  With
+        ``"varying"`` the groove centres' distance is followed exactly, as for angular-contact
+        bearings under thrust (Harris, Rolling Bearing Analysis, the loaded contact angle
+        cos(a0) / cos(a) = A / A_0 at fixed radial distance): R = A_0 cos(a0) + dR,
+        X = A_0 sin(a0) + dX + s cos(phi), A = |(R, X)|, delta = A - (A_0 + dA0), the axial share
+        cos(phi) X / A, and d(axial force)/ds = c_b^2 dQ/ddelta + cos(phi)^2 R^2 Q / A^3.
+        """
+        s = self.P @ q + 0.5 * misfit_m
+        law = self.contact.load_and_stiffness
+        if not self.varying_angle:
+            c = self.contact.axial_factor
+            delta = c * s if growth_m is None else c * s + self.groove["cos_a"] * growth_m[0] + self.groove["sin_a"] * growth_m[1] - growth_m[2]
+            Q, kQ = law(delta)
+            return BallState(Q, np.full(self.n_balls, c), c * c * kQ)
+        g = self.groove
+        dR, dX, dA0 = (0.0, 0.0, 0.0) if growth_m is None else growth_m
+        R = g["A0_m"] * g["cos_a"] + dR
+        X = g["A0_m"] * g["sin_a"] + dX + s * g["cos_phi"]
+        A = np.hypot(R, X)
+        delta = np.where(X > 0.0, A - (g["A0_m"] + dA0), -1.0)  # the loaded flank only
+        Q, kQ = law(delta)
+        c = g["cos_phi"] * X / A
+        return BallState(Q, c, c * c * kQ + g["cos_phi"] ** 2 * R * R * Q / A**3)
 
-    def roundoff_floor_N(self, q, f_load, Q) -> float:
+    def internal_force(self, q, misfit_m, f_thermal, growth_m=None):
+        """Residual part K u - f_th + ball reactions [N], and the :class:`BallState`."""
+        st = self.ball_state(q, misfit_m, growth_m)
+        return self.K_bar @ q - f_thermal + self.PT @ (st.axial * st.Q_N), st
+
+    def roundoff_floor_N(self, q, f_load, st: BallState) -> float:
         """Round-off floor of the residual's 1-norm: 64 eps times the summed term magnitudes."""
-        c = self.contact.axial_factor
-        terms = self._absK @ np.abs(q) + np.abs(f_load) + self._absPT @ (c * Q)
+        terms = self._absK @ np.abs(q) + np.abs(f_load) + self._absPT @ (st.axial * st.Q_N)
         return float(64.0 * np.finfo(float).eps * terms.sum())
 
     def _tangent_pattern(self) -> None:
@@ -259,16 +313,16 @@ class BeamSystem:
         self._t_indices, self._t_indptr, self._t_base = pattern.indices, pattern.indptr, base
         self._t_map = sp.csr_matrix((vv, (pos(ii, jj), bi)), shape=(len(keys), self.n_balls))
 
-    def tangent(self, kQ: np.ndarray) -> sp.csc_matrix:
-        """Tangent stiffness K + c^2 P^T diag(dQ/ddelta) P [N/m] on the fixed pattern."""
-        c = self.contact.axial_factor
-        data = self._t_base + self._t_map @ (c * c * kQ)
+    def tangent(self, weight: np.ndarray) -> sp.csc_matrix:
+        """Tangent stiffness K + P^T diag(w) P [N/m] on the fixed pattern, w = ``BallState.weight``
+        (c^2 dQ/ddelta at a fixed contact angle)."""
+        data = self._t_base + self._t_map @ weight
         return sp.csc_matrix((data, self._t_indices, self._t_indptr), shape=(self.n, self.n))
 
-    def axial_preload_N(self, Q: np.ndarray) -> dict[str, float]:
-        """Axial ball force carried by each nut, sum of c Q_b [N]."""
-        c = self.contact.axial_factor
-        return {nut: float(c * Q[self.ball_nut == nut].sum()) for nut in NUTS}
+    def axial_preload_N(self, st: BallState) -> dict[str, float]:
+        """Axial ball force carried by each nut, sum of c_b Q_b [N]."""
+        f = st.axial * st.Q_N
+        return {nut: float(f[self.ball_nut == nut].sum()) for nut in NUTS}
 
     def element_force_N(self, u_nodes: np.ndarray, dT_nodes_K: np.ndarray | None) -> np.ndarray:
         """Axial force of every bar element [N] (tension positive)."""

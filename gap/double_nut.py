@@ -19,7 +19,9 @@ with the nut axial constants of :func:`beam.hertz.nut_axial_constant` (the same 
 seven-step load sweep of the reference bench in about 0.4 ms against about 12 ms for
 :func:`beam.solve` (measured on the project machine), with the same thermal inputs (axial
 interference, radial interference per nut).  The price is stiffness: the rigid nut bodies make
-it 4-7 % stiffer than the beam model (tests/test_gap_physics.py).
+it 4-7 % stiffer than the beam model (tests/test_gap_physics.py).  It keeps the nominal contact
+angle whatever ``contact.contact_angle_model`` says (the 1d/3d backends follow it through
+:func:`beam.solve`).
 """
 
 from __future__ import annotations

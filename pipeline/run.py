@@ -255,7 +255,8 @@ def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict
             for nut in ("nut1", "nut2") if "thermal" in results
         },
         "stiffness": stiffness_rows,
-        "beam_model": {"bodies": s.beam.bodies, "radial_thermal_growth": s.beam.radial_thermal_growth},
+        "beam_model": {"bodies": s.beam.bodies, "radial_thermal_growth": s.beam.radial_thermal_growth,
+                       "contact_angle_model": s.contact.contact_angle_model},
         "thermal_solver": info,
         "mesh": {"nodes": mesh.n_nodes, "tetrahedra": mesh.n_tets},
         "timings_s": {k: round(v, 4) for k, v in timings.items()},

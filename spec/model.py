@@ -116,6 +116,7 @@ class Contact:
     contact_angle_deg: float = num(45.0, gt=0, lt=90)
     screw_conformity: float = num(0.54, gt=0.5, le=0.7, doc="groove radius / ball diameter")
     nut_conformity: float = num(0.54, gt=0.5, le=0.7, doc="groove radius / ball diameter")
+    contact_angle_model: str = choice("fixed", options=("fixed", "varying"))
 
 
 @dataclass(frozen=True)

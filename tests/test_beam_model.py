@@ -183,16 +183,20 @@ def test_rigid_displacement_matches_closed_form_curve(rigid):
 # ----------------------------------------------------------------------------- equilibrium
 @pytest.mark.parametrize("bodies", ["elastic", "rigid"])
 @pytest.mark.parametrize("thermal", [False, True])
-def test_equilibrium_of_each_nut(bench, bodies, thermal):
-    s = bench.with_value("beam.bodies", bodies)
+@pytest.mark.parametrize("angle", ["fixed", "varying"])
+def test_equilibrium_of_each_nut(bench, bodies, thermal, angle):
+    s = bench.with_value("beam.bodies", bodies).with_value("contact.contact_angle_model", angle)
+    s = s.with_value("beam.radial_thermal_growth", thermal)
     lay = beam.layout(s)
     T = uniform_T(s, lay, {"nut1": 1.5, "screw": 0.5}) if thermal else None
     r = beam.solve(s, T, lay)
     assert r.converged
-    c = hertz.ball_contact(s).axial_factor
+    if angle == "fixed":
+        c = hertz.ball_contact(s).axial_factor
+        np.testing.assert_allclose(r.ball_axial_load_N["nut1"], c * r.ball_normal_load_N["nut1"], rtol=1e-15)
     for k, F in enumerate(r.force_N):
-        P1 = c * r.ball_normal_load_N["nut1"][k].sum()
-        P2 = c * r.ball_normal_load_N["nut2"][k].sum()
+        P1 = r.ball_axial_load_N["nut1"][k].sum()
+        P2 = r.ball_axial_load_N["nut2"][k].sum()
         scale = max(P1, P2)
         # nut pair: ball forces on nut 1 (+x) and nut 2 (-x) balance the external load on nut 1
         assert abs(P1 - P2 + F) <= 1e-9 * scale
@@ -308,9 +312,9 @@ def _groove_centres(bench, dT_s, dT_n):
 
 
 def test_radial_growth_turns_the_contact_line_little(bench, capsys):
-    """The contact-angle change a warmer nut causes (dropped by the fixed-angle beam model): the
-    line between the groove centres turns by about alpha dT R_p sin(a) / A_0 per kelvin, and the
-    normal force at a fixed axial force changes by cot(a) times that."""
+    """The contact-angle change a warmer nut causes with no axial motion: the line between the
+    groove centres turns by about alpha dT R_p sin(a) / A_0 per kelvin (the fixed-angle model drops
+    it; ``contact_angle_model = "varying"`` follows it)."""
     Cs0, Cn0 = _groove_centres(bench, 0.0, 0.0)
     Cs1, Cn1 = _groove_centres(bench, 0.0, 1.0)
     ang = [math.atan2(*(Cs - Cn)[::-1]) for Cs, Cn in ((Cs0, Cn0), (Cs1, Cn1))]
@@ -319,8 +323,7 @@ def test_radial_growth_turns_the_contact_line_little(bench, capsys):
     A0 = (bench.contact.screw_conformity + bench.contact.nut_conformity - 1.0) * bench.balls.diameter_mm * 1e-3
     estimate = 11.5e-6 * 0.5e-3 * bench.screw.pitch_diameter_mm * math.sin(a) / A0
     with capsys.disabled():
-        print(f"\nnut +1 K: contact line turns by {d_alpha:.3e} rad, normal force at fixed axial force "
-              f"{-d_alpha / math.tan(a) * 100:+.3f} %")
+        print(f"\nnut +1 K: contact line turns by {d_alpha:.3e} rad")
     assert d_alpha > 0  # the nut groove grows outward: the line turns toward the axis direction
     assert d_alpha == pytest.approx(estimate, rel=0.02)
 
@@ -360,6 +363,93 @@ def test_radial_approach_matches_exact_groove_geometry(bench, dT_s, dT_n):
         assert np.max(np.abs(got)) < 1e-20
     if dT_n > dT_s:  # a nut warmer than the screw loses interference
         assert np.all(got < 0)
+
+
+# ----------------------------------------------------------------------------- varying contact angle
+@pytest.fixture(scope="module")
+def varying(bench):
+    return bench.with_value("contact.contact_angle_model", "varying")
+
+
+@pytest.mark.parametrize("grown", [False, True])
+def test_varying_angle_tangent_matches_finite_differences(varying, grown):
+    """The analytic axial stiffness of the varying-angle contact (c_b^2 dQ/ddelta + cos(phi)^2
+    R^2 Q / A^3) against central differences of the ball forces."""
+    lay = beam.layout(varying)
+    system = build_system(varying, lay, hertz.ball_contact(varying))
+    r = beam.solve(varying)
+    lam = r.misfit_um * 1e-6
+    rng = np.random.default_rng(7)
+    q = rng.normal(0.0, 0.3e-6, system.n)
+    g = system.growth_m(rng.normal(2.0, 1.0, len(system.dof))) if grown else None
+    st = system.ball_state(q, lam, g)
+    assert np.all(st.Q_N > 0)
+    dq = rng.normal(size=system.n)
+    h = 1e-10
+    f = [system.internal_force(q + e * h * dq, lam, np.zeros(system.n), g)[0] for e in (1, -1)]
+    fd = (f[0] - f[1]) / (2 * h)
+    an = system.tangent(st.weight) @ dq
+    np.testing.assert_allclose(an, fd, rtol=1e-5, atol=1e-5 * np.abs(fd).max())
+
+
+def test_varying_angle_rigid_preload_matches_harris_thrust_relation(varying):
+    """Rigid bodies: each nut at the preload has the loaded contact angle a of Harris' thrust
+    relation F_p = N K [A_0 (cos a0 / cos a - 1)]^1.5 sin(a) cos(phi), solved here by brentq."""
+    from scipy.optimize import brentq
+
+    s = varying.with_value("beam.bodies", "rigid")
+    r = beam.solve(s.with_value("loads.force_N", [0.0]))
+    ball = hertz.ball_contact(s)
+    N, K = s.balls_per_nut("nut2"), ball.K_N_per_m15
+    a0 = math.radians(s.contact.contact_angle_deg)
+    D = s.balls.diameter_mm * 1e-3
+    A0 = (s.contact.screw_conformity + s.contact.nut_conformity - 1.0) * D
+    cphi = math.cos(s.lead_angle_rad)
+    Fp = s.preload.force_N
+
+    def F(a):
+        return N * K * (A0 * (math.cos(a0) / math.cos(a) - 1.0)) ** 1.5 * math.sin(a) * cphi - Fp
+
+    a = brentq(F, a0 + 1e-9, a0 + 0.2, xtol=1e-15)
+    Q = Fp / (N * math.sin(a) * cphi)
+    for nut in ("nut1", "nut2"):
+        np.testing.assert_allclose(r.ball_normal_load_N[nut][0], Q, rtol=1e-8)
+        np.testing.assert_allclose(r.ball_axial_load_N[nut][0], Fp / N, rtol=1e-8)
+    assert math.degrees(a - a0) > 0.1  # the preload steepens the contact by a measurable angle
+
+
+def test_varying_angle_stiffens_the_curve_slightly(bench, varying, bench_result):
+    """The angle steepens under load (Harris), so the pair is a little stiffer than at a fixed
+    angle: measured +1.3 % secant at -3 kN on the reference bench (1193.9 against 1178.3 N/um)."""
+    rv = beam.solve(varying)
+    ratio = rv.secant_N_per_um[1:] / bench_result.secant_N_per_um[1:]
+    assert np.all(ratio > 1.0) and np.all(ratio < 1.03)
+
+
+def test_varying_angle_and_radial_growth_split_the_normal_forces_as_section_6_3(bench, varying, capsys):
+    """Reference section 6.3: the warmer nut loses contact, the other carries the higher normal
+    forces; a warmer nut 2 the other way round.  With radial growth and the varying contact angle
+    the warmer nut's groove grows away from its balls and its contact steepens, so at equal axial
+    forces (equilibrium at 0 N) its balls carry less normal force.  Measured: 3.8 N of about
+    6000 N per kelvin (0.064 %), antisymmetric; both axial preloads still rise by 65.6 N."""
+    s = varying.with_value("beam.radial_thermal_growth", True)
+    lay = beam.layout(s)
+    split = {}
+    for warm, other in (("nut1", "nut2"), ("nut2", "nut1")):
+        r = beam.solve(s, uniform_T(s, lay, {warm: 1.0}), lay)
+        Qw, Qo = (r.ball_normal_load_N[n][0].sum() for n in (warm, other))
+        dP = _preload_change_N(r)
+        split[warm] = Qo - Qw
+        with capsys.disabled():
+            print(f"\n{warm} +1 K, radial growth, varying angle: normal force sum {other} - {warm} "
+                  f"{Qo - Qw:+.3f} N ({(Qo - Qw) / Qw * 100:+.4f} %); axial preloads "
+                  f"{dP['nut1']:+.2f} / {dP['nut2']:+.2f} N; reading at 0 N {r.displacement_um[0]:+.3f} um")
+        assert Qo > Qw  # the reference's direction
+        assert dP["nut1"] == pytest.approx(dP["nut2"], rel=1e-9)  # equal axial forces at 0 N
+    assert split["nut1"] == pytest.approx(split["nut2"], rel=0.05)
+    # without radial growth the split is two orders smaller: the mechanism is the groove growth
+    r0 = beam.solve(varying, uniform_T(varying, lay, {"nut1": 1.0}), lay)
+    assert abs(r0.ball_normal_load_N["nut2"][0].sum() - r0.ball_normal_load_N["nut1"][0].sum()) < 0.05 * split["nut1"]
 
 
 def test_radial_growth_leaves_a_uniform_rise_stress_free(bench, bench_result):
@@ -446,7 +536,7 @@ def test_csv_writers_columns_and_values(tmp_path, bench, bench_result):
     rows = list(csv.DictReader(p2.open()))
     assert list(rows[0]) == ["case", "force_N", "displacement_um", "secant_N_per_um", "tangent_N_per_um"]
     rows = list(csv.DictReader(p3.open()))
-    assert list(rows[0]) == ["case", "force_N", "nut", "ball", "x_mm", "normal_load_N"]
+    assert list(rows[0]) == ["case", "force_N", "nut", "ball", "x_mm", "normal_load_N", "axial_load_N"]
     assert len(rows) == 2 * len(bench.loads.force_N) * 208
     with pytest.raises(beam.BeamInputError, match="case"):
         write_stiffness_csv(tmp_path / "x.csv", {"hot": thermal})

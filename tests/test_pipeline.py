@@ -70,7 +70,7 @@ def test_summary_keys_and_conservation(first_run):
     for key in ("heat_input_W", "T_max_C", "T_mean_C", "preload_N", "stiffness", "timings_s", "versions",
                 "temperature_differences_K", "beam_model"):
         assert key in s
-    assert s["beam_model"] == {"bodies": "elastic", "radial_thermal_growth": False}
+    assert s["beam_model"] == {"bodies": "elastic", "radial_thermal_growth": False, "contact_angle_model": "fixed"}
     assert set(s["T_max_C"]) == set(res.mesh.part_names)
     assert s["preload_N"]["nut1"]["isothermal"] == pytest.approx(4200.0, rel=1e-6)
     hb = json.loads((root / "out" / "heat_balance.json").read_text())
