@@ -474,6 +474,29 @@ def test_radial_growth_switch_and_factor_agree(bench):
         beam.solve(bench, T, lay, radial_factor=float("nan"))
 
 
+def test_zero_load_shift_sign_follows_the_sensor_side(bench, capsys):
+    """Reference section 6.3 reports the curve shifted toward compression for a warmer nut 1 and
+    toward tension for a warmer nut 2.  In this model the sign is set by where the sensor reads
+    nut 1: the nut body between the sensor and its ball zone grows with nut 1's temperature.
+    Measured (um, nut 1 +1 K / nut 2 +1 K): at the flange (428 mm, the example's assumption)
+    -0.617 / -0.141; on the spacer side of the ball zone (500 mm) +0.156 / -0.177, the
+    reference's directions."""
+    shifts = {}
+    for x in (428.0, 500.0):
+        s = bench.with_value("sensors.displacement_x_mm", x)
+        lay = beam.layout(s)
+        shifts[x] = [beam.solve(s, uniform_T(s, lay, {n: 1.0}), lay).displacement_um[0] for n in ("nut1", "nut2")]
+    with capsys.disabled():
+        print("\nzero-load reading shift [um] (nut 1 +1 K, nut 2 +1 K) by sensor position:",
+              {k: [round(float(v), 3) for v in vals] for k, vals in shifts.items()})
+    assert shifts[428.0][0] < 0 and shifts[428.0][1] < 0
+    assert shifts[500.0][0] > 0 and shifts[500.0][1] < 0
+    # the difference between the two sensor places is nut 1's growth between them, less the
+    # change of the preload's elastic compression of the body there (a few percent)
+    alpha = bench.material_of("nut1").thermal_expansion_per_K
+    assert shifts[500.0][0] - shifts[428.0][0] == pytest.approx(alpha * 72e-3 * 1e6, rel=0.1)
+
+
 def test_warmer_screw_lowers_preload(bench):
     lay = beam.layout(bench)
     r = beam.solve(bench, uniform_T(bench, lay, {"screw": 1.0}), lay)
