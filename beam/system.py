@@ -236,9 +236,12 @@ class BeamSystem:
     def radial_approach_m(self, dT_nodes_K: np.ndarray) -> np.ndarray:
         """Approach delta_r,b [m] per ball from radial thermal growth, linearised (module docstring):
         cos(a) dR + sin(a) dX - dA0."""
-        dR, dX, dA0 = self.growth_m(dT_nodes_K)
-        g = self.groove
-        return g["cos_a"] * dR + g["sin_a"] * dX - dA0
+        return self._linear_approach_m(self.growth_m(dT_nodes_K))
+
+    def _linear_approach_m(self, growth_m: np.ndarray) -> np.ndarray:
+        """The groove growth along the nominal contact normal: cos(a) dR + sin(a) dX - dA0."""
+        dR, dX, dA0 = growth_m
+        return self.groove["cos_a"] * dR + self.groove["sin_a"] * dX - dA0
 
     def ball_state(self, q: np.ndarray, misfit_m: float, growth_m: np.ndarray | None = None) -> BallState:
         """Normal load, axial factor and axial stiffness of every ball.
@@ -256,7 +259,7 @@ class BeamSystem:
         law = self.contact.load_and_stiffness
         if not self.varying_angle:
             c = self.contact.axial_factor
-            delta = c * s if growth_m is None else c * s + self.groove["cos_a"] * growth_m[0] + self.groove["sin_a"] * growth_m[1] - growth_m[2]
+            delta = c * s if growth_m is None else c * s + self._linear_approach_m(growth_m)
             Q, kQ = law(delta)
             return BallState(Q, np.full(self.n_balls, c), c * c * kQ)
         g = self.groove
