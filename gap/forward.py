@@ -60,6 +60,12 @@ def _mean(profile, a_m: float, b_m: float) -> float:
     return float(np.trapezoid(np.interp(s, x, T), s) / (b_m - a_m))
 
 
+def radial_growth_factor(spec, eff: EffectInputs) -> float:
+    """Scale of the radial thermal growth in the ball interference: the spec's own
+    (``beam.radial_thermal_growth``, 1 or 0) plus the ``radial_expansion`` effect's factor."""
+    return (1.0 if spec.beam.radial_thermal_growth else 0.0) + eff.radial_factor
+
+
 class ForwardModel:
     """The chain spec -> thermal -> structure for every test of a campaign, effects switchable.
 
@@ -197,7 +203,7 @@ class ForwardModel:
         ca = math.radians(s.contact.contact_angle_deg)
         proj = math.cos(ca) / (math.sin(ca) * math.cos(s.lead_angle_rad))
         r0 = 0.5 * s.screw.pitch_diameter_mm * mm
-        radial = (1.0 if s.beam.radial_thermal_growth else 0.0) + eff.radial_factor  # the spec's growth plus the effect
+        radial = radial_growth_factor(s, eff)
         rad = []
         for nut in ("nut1", "nut2"):
             a, b = (v * mm for v in s.thread_range_mm(nut))

@@ -42,7 +42,7 @@ import numpy as np
 
 from . import effects as fx
 from .effects import EffectInputs
-from .forward import ForwardModel
+from .forward import ForwardModel, radial_growth_factor
 from .measurements import Campaign, TestPoint
 
 log = logging.getLogger(__name__)
@@ -244,7 +244,7 @@ class PipelineForwardModel(ForwardModel):
         lay = self._layouts[t.id]
         temps = {c: np.interp(x, *profiles[c]) for c, x in lay.nodes_x_m.items() if c in profiles}
         force = np.asarray(force_N, dtype=float)
-        radial = (1.0 if s.beam.radial_thermal_growth else 0.0) + eff.radial_factor
+        radial = radial_growth_factor(s, eff)
         key = (t.id, eff.preload_factor, eff.contact_factor, radial, force.tobytes(),
                tuple((c, v.tobytes()) for c, v in sorted(temps.items())))
         hit = self._beam_cache.get(key)
