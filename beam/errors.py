@@ -1,7 +1,9 @@
 """Errors of the beam stage."""
 
+from ballscrew.errors import InputError
 
-class BeamInputError(ValueError):
+
+class BeamInputError(InputError):
     """An input to the beam model (temperatures, layout, contact geometry) outside what is allowed.
 
     The message names the field, the value and what is allowed.

@@ -17,7 +17,7 @@ diagnosis's reduced model uses it with h frozen, :mod:`gap.bench_thermal`) and s
   solid-cylinder form) and ln(r_m / r) / (2 pi k) for an annulus to its area-mean radius
   r_m = sqrt((r_i^2 + r_o^2) / 2) (an approximation of this module);
 - heat sources: the friction heat Q_ns = M omega (eq. 3.5, M from the torque curve or eq. 3.6 via
-  :mod:`fem3d.sources`), Q_n = share * Q_ns on the nuts' bores in proportion to their ball loads,
+  :mod:`ballscrew.physics.friction`), Q_n = share * Q_ns on the nuts' bores in proportion to their ball loads,
   Q_s on the screw's working band (eq. 3.4); the heat pad on the table; bearing heat.
 """
 
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fem3d import convection as conv
-from fem3d import sources as fsrc
+from ballscrew.physics import convection as conv
+from ballscrew.physics import friction as fsrc
 
 from .errors import BeamInputError
 from .layout import NUTS, BeamLayout

@@ -20,7 +20,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 sys.path.insert(0, str(ROOT))
 
 import beam  # noqa: E402
-import spec  # noqa: E402
+from ballscrew import spec  # noqa: E402
 
 
 def main(argv=None) -> int:

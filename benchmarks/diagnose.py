@@ -19,10 +19,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import spec as spec_mod  # noqa: E402
-from gap.diagnose import diagnose  # noqa: E402
-from gap.effects import EFFECT_IDS, parse_assignment  # noqa: E402
-from gap.synth import synthesize  # noqa: E402
+from ballscrew import spec as spec_mod  # noqa: E402
+from ballscrew.gap.diagnose import diagnose  # noqa: E402
+from ballscrew.gap.effects import EFFECT_IDS, parse_assignment  # noqa: E402
+from ballscrew.gap.synth import synthesize  # noqa: E402
 
 
 def main(argv):
@@ -57,7 +57,7 @@ def main(argv):
         # the operator grid's interpolation against a direct 3D solve at the fitted state
         import numpy as np
 
-        from gap.pipeline_backend import PipelineForwardModel
+        from ballscrew.gap.pipeline_backend import PipelineForwardModel
 
         interp = PipelineForwardModel(s, camp, thermal="3d", interpolate=True)
         direct = PipelineForwardModel(s, camp, thermal="3d", mesh=interp.mesh, interpolate=False)

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cad  # noqa: E402
-import spec  # noqa: E402
+from ballscrew import spec  # noqa: E402
 from fem3d.mesh import mesh_spec  # noqa: E402
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.run import run  # noqa: E402
+from ballscrew.pipeline.run import run  # noqa: E402
 
 
 def main(spec_path=ROOT / "examples" / "reference_bench.toml"):

@@ -22,7 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import spec as specmod  # noqa: E402
+from ballscrew import spec as specmod  # noqa: E402
 from fem3d.linsolve import AMGCG  # noqa: E402
 from fem3d.mesh import mesh_spec  # noqa: E402
 from fem3d.problem import problem_from_spec  # noqa: E402

@@ -12,6 +12,7 @@ from pathlib import Path
 import cadquery as cq
 
 from . import geometry as geo
+from ballscrew.errors import SolveError
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +74,7 @@ def cut_groove(screw: cq.Solid, groove: geo.Groove) -> cq.Solid:
     """
     out = screw.cut(*_groove_pieces(groove))
     if not out.isValid():
-        raise RuntimeError("cutting the helical groove gave an invalid solid")
+        raise SolveError("cutting the helical groove gave an invalid solid")
     return out
 
 

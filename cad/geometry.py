@@ -10,11 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ballscrew.errors import InputError
+
 #: two x positions closer than this are the same split point [mm]
 SPLIT_TOL_MM = 1e-6
 
 
-class GeometryError(ValueError):
+class GeometryError(InputError):
     """The spec's parts do not fit together as solids (names the field, the value and the rule)."""
 
 

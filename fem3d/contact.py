@@ -20,6 +20,7 @@ import scipy.sparse as sp
 
 from .forms import _TRI_MASS, triangle_areas
 from .tetmesh import Interface, TetMesh
+from ballscrew.errors import InputError
 
 
 def inner_facets(mesh: TetMesh, interface: Interface) -> np.ndarray:
@@ -35,7 +36,7 @@ def inner_facets(mesh: TetMesh, interface: Interface) -> np.ndarray:
     lookup[np.asarray(interface.outer_nodes)] = np.asarray(interface.inner_nodes)
     mapped = lookup[outer]
     if np.any(mapped < 0):
-        raise ValueError(
+        raise InputError(
             f"interface {interface.outer_role!r} -> {interface.inner_role!r}: "
             f"{int(np.sum(mapped < 0))} facet nodes have no partner; allowed: a complete node correspondence"
         )

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from ballscrew.errors import InputError
 
 # Mass matrix of a linear triangle divided by its area (exact integral of lambda_i lambda_j).
 _TRI_MASS = np.array([[2.0, 1.0, 1.0], [1.0, 2.0, 1.0], [1.0, 1.0, 2.0]]) / 12.0
@@ -44,7 +45,7 @@ def tet_gradients(points_m: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, n
     edges = p[:, 1:, :] - p[:, :1, :]  # rows p_i - p_0, i = 1..3
     det = np.linalg.det(edges)
     if np.any(np.abs(det) <= 0.0):
-        raise ValueError(f"tets: {int(np.sum(det == 0))} degenerate tetrahedra (zero volume); allowed: none")
+        raise InputError(f"tets: {int(np.sum(det == 0))} degenerate tetrahedra (zero volume); allowed: none")
     grads = np.empty((tets.shape[0], 4, 3))
     # x - p0 = E^T lambda  =>  grad lambda_i = column i of E^-1.
     grads[:, 1:, :] = np.linalg.inv(edges).transpose(0, 2, 1)

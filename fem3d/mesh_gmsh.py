@@ -16,6 +16,8 @@ import gmsh
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ballscrew.errors import InputError, SolveError
+
 from .tetmesh import Interface
 
 log = logging.getLogger(__name__)
@@ -27,11 +29,11 @@ _TET4 = 4  # gmsh element type: 4-node tetrahedron
 _TRI3 = 2  # gmsh element type: 3-node triangle
 
 
-class MeshingError(RuntimeError):
+class MeshingError(SolveError):
     """gmsh failed, or a part or face role is missing from the generated mesh."""
 
 
-class MeshInputError(ValueError):
+class MeshInputError(InputError):
     """A mesher argument is out of range (names the argument, the value and what is allowed)."""
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .tetmesh import TetMesh
+from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -125,7 +126,7 @@ def read_msh(path, reader: str = "gmsh", interfaces=None) -> TetMesh:
     elif reader == "meshio":
         pts, parts, tets, facets = _read_meshio(path)
     else:
-        raise ValueError(f"reader must be 'gmsh' or 'meshio'; got {reader!r}")
+        raise InputError(f"reader must be 'gmsh' or 'meshio'; got {reader!r}")
     tet_part = np.concatenate([np.full(len(t), k) for k, t in enumerate(tets)])
     if interfaces is None:
         ifaces = _interfaces(pts, facets)

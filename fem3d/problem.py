@@ -20,14 +20,16 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from . import sources as _src
+from ballscrew.errors import InputError
+from ballscrew.physics import friction as _src
+
 from .tetmesh import TetMesh
 
-#: correlation groups of :func:`fem3d.convection.h_for_role`
+#: correlation groups of :func:`ballscrew.physics.convection.h_for_role`
 GROUPS = ("screw", "nuts", "other", "resting")
 
 
-class ThermalProblemError(ValueError):
+class ThermalProblemError(InputError):
     """A thermal-problem field outside what the solver allows."""
 
 
@@ -45,7 +47,7 @@ class Face:
     """A face role that loses heat to the air by convection and (linearised) radiation.
 
     Either ``h_W_per_m2K`` is fixed, or ``group`` and ``diameter_m`` select the correlation of
-    :func:`fem3d.convection.h_for_role` (needs ``ThermalProblem.spec``), evaluated at the face's
+    :func:`ballscrew.physics.convection.h_for_role` (needs ``ThermalProblem.spec``), evaluated at the face's
     area-mean temperature (the correlations give mean Nusselt numbers of the whole body).
     Radiation (emissivity > 0) is local: h_r per triangle at its own temperature.
     """

@@ -23,7 +23,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from . import convection as conv
+from ballscrew.errors import InputError, SolveError
+from ballscrew.physics import convection as conv
+
 from . import forms
 from .contact import contact_heat_W, contact_matrix
 from .linsolve import AMGCG, LinearSolveStats
@@ -35,7 +37,7 @@ log = logging.getLogger(__name__)
 __all__ = ["ThermalProblem", "ThermalResult", "UnitResponses", "solve", "unit_responses", "write_heat_balance_json"]
 
 
-class ThermalSolveError(RuntimeError):
+class ThermalSolveError(SolveError):
     """A field was asked of a solve that did not converge."""
 
 
@@ -350,7 +352,7 @@ class UnitResponses:
         powers = self.powers_W if sources_W is None else sources_W
         unknown = [n for n in powers if n not in self.responses_K_per_W]
         if unknown:
-            raise ValueError(f"sources_W: {unknown} unknown; allowed: {sorted(self.responses_K_per_W)}")
+            raise InputError(f"sources_W: {unknown} unknown; allowed: {sorted(self.responses_K_per_W)}")
         air = self.ambient_C if ambient_C is None else float(ambient_C)
         T = np.full(self.n_nodes, air)
         for name, P in powers.items():

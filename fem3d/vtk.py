@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .tetmesh import TetMesh
+from ballscrew.errors import InputError
 
 
 def write_temperature_vtu(path, mesh: TetMesh, T_C: np.ndarray) -> None:
@@ -24,9 +25,9 @@ def write_temperature_vtu(path, mesh: TetMesh, T_C: np.ndarray) -> None:
 
     T = np.asarray(T_C, dtype=float)
     if T.shape != (mesh.n_nodes,):
-        raise ValueError(f"T_C: shape {T.shape}; allowed: ({mesh.n_nodes},), one value per node")
+        raise InputError(f"T_C: shape {T.shape}; allowed: ({mesh.n_nodes},), one value per node")
     if not np.all(np.isfinite(T)):
-        raise ValueError(f"T_C: {int(np.sum(~np.isfinite(T)))} non-finite values; allowed: finite temperatures")
+        raise InputError(f"T_C: {int(np.sum(~np.isfinite(T)))} non-finite values; allowed: finite temperatures")
     grid = pyvista.UnstructuredGrid(
         {pyvista.CellType.TETRA: np.asarray(mesh.tets, dtype=np.int64)}, np.asarray(mesh.points_m, dtype=float)
     )

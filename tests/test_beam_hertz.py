@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-import spec
+from ballscrew import spec
 from beam import hertz
 from beam.errors import BeamInputError
 

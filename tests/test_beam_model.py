@@ -12,7 +12,7 @@ import pytest
 import scipy.sparse.linalg as spla
 
 import beam
-import spec
+from ballscrew import spec
 from beam import hertz
 from beam.csv_io import write_ball_loads_csv, write_load_displacement_csv, write_stiffness_csv
 from beam.layout import section_area_m2

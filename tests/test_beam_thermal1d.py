@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import beam
-import spec
+from ballscrew import spec
 from beam.network1d import Bar, Face, LineSource, Link, PointSource, linear_operator, solve_network, unit_responses
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 
 import beam
-import spec
-
+from ballscrew import spec
 pytest.importorskip("gmsh")
 pytest.importorskip("cadquery")
 

@@ -7,7 +7,7 @@ import gmsh
 import pytest
 
 import cad
-import spec
+from ballscrew import spec
 from cad import geometry as geo
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))

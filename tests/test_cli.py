@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.cli import build_parser, main
+from ballscrew.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "examples" / "reference_bench.toml"
@@ -54,7 +54,7 @@ def test_missing_spec_file_exits_2(tmp_path, capsys):
 
 def test_console_script_exit_code(tmp_path):
     bad = write_spec(tmp_path, nut_beyond_screw_end)
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "cad", str(bad), "--out", str(tmp_path / "x")],
+    proc = subprocess.run([sys.executable, "-m", "ballscrew.cli", "cad", str(bad), "--out", str(tmp_path / "x")],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "nut2.x_start_mm" in proc.stderr

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-import spec
-from fem3d import convection as cv
+from ballscrew import spec
+from ballscrew.physics import convection as cv
 
 REF = "examples/reference_bench.toml"
 

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import spec as spec_mod
-from gap import effects as fx
-from gap.pipeline_backend import PipelineForwardModel, make_model, operator_grid
-from gap.synth import default_tests, design_campaign
+from ballscrew import spec as spec_mod
+from ballscrew.gap import effects as fx
+from ballscrew.gap.pipeline_backend import PipelineForwardModel, make_model, operator_grid
+from ballscrew.gap.synth import default_tests, design_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 NOISE_K = 0.05  # the campaign's temperature noise (gap.synth default)
@@ -124,7 +124,7 @@ def test_beam_solves_are_reused_for_unchanged_temperatures(bench, setup3d):
 
 
 def test_blindtest_rejects_an_unknown_backend(bench):
-    from gap.blindtest import run_blindtest
+    from ballscrew.gap.blindtest import run_blindtest
 
     with pytest.raises(ValueError, match="backend 'fem'"):
         run_blindtest(bench, 1, 0, backend="fem")
@@ -132,7 +132,7 @@ def test_blindtest_rejects_an_unknown_backend(bench):
 
 @pytest.mark.parametrize("command", ["diagnose", "synth", "blindtest"])
 def test_every_cli_option_states_its_unit_and_default(command):
-    from gap.cli import add_subcommands
+    from ballscrew.gap.cli import add_subcommands
 
     p = argparse.ArgumentParser()
     sub = p.add_subparsers()

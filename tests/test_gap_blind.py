@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-import spec as spec_mod
-from gap.blindtest import judge
-from gap.diagnose import diagnose
-from gap.measurements import load_campaign
-from gap.synth import synthesize, write_synth
+from ballscrew import spec as spec_mod
+from ballscrew.gap.blindtest import judge
+from ballscrew.gap.diagnose import diagnose
+from ballscrew.gap.measurements import load_campaign
+from ballscrew.gap.synth import synthesize, write_synth
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "reference_bench.toml"
@@ -60,7 +60,7 @@ def test_perturbed_spec_is_not_explained(bench, tmp_path):
 
 
 def test_cli_synth_then_diagnose(tmp_path, capsys):
-    from pipeline.cli import main
+    from ballscrew.cli import main
 
     meas, truth, out = tmp_path / "meas", tmp_path / "truth.json", tmp_path / "report"
     # the reduced model on both sides keeps this CLI round trip fast; the 3D default is in test_gap_backend
@@ -95,7 +95,7 @@ def test_cli_synth_then_diagnose(tmp_path, capsys):
 def test_pipeline_1d_backend_recovers_a_hidden_effect(bench):
     """Truth and diagnosis both on beam.thermal1d + beam.solve (the truth on half the beam element
     size, nuisances jittered): the hidden convection factor is found within its uncertainty."""
-    from gap.synth import default_tests
+    from ballscrew.gap.synth import default_tests
 
     r = synthesize(bench, {"convection": {"factor": 1.3}}, seed=2, backend="1d", tests=default_tests(bench)[:2])
     d = diagnose(bench, r.campaign, backend="1d", effect_ids=("sensor_offset", "convection"), heldout=False, scan=7)

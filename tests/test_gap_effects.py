@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gap import effects as fx
+from ballscrew.gap import effects as fx
 
 DESIGN_IDS = ("heat_partition", "contact_conductance", "convection", "table_heat", "bearing_heat",
               "ambient_offset", "preload_error", "contact_stiffness", "radial_expansion", "sensor_offset")

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import spec as spec_mod
-from gap.errors import MeasurementError
-from gap.measurements import load_campaign, write_campaign
-from gap.synth import synthesize
+from ballscrew import spec as spec_mod
+from ballscrew.gap.errors import MeasurementError
+from ballscrew.gap.measurements import load_campaign, write_campaign
+from ballscrew.gap.synth import synthesize
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -129,7 +129,7 @@ def test_tests_toml_defects(bench, good_folder, tmp_path):
 
 
 def test_cli_exits_2_on_a_defect(bench, good_folder, tmp_path, capsys):
-    from pipeline.cli import main
+    from ballscrew.cli import main
 
     folder = _copy(good_folder, tmp_path / "bad")
     _edit(folder / "load_displacement.csv", 3, "std_um", "-1")

@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import spec as spec_mod
+from ballscrew import spec as spec_mod
 from beam.hertz import nut_axial_constant
-from gap.bench_thermal import build_responses, station_grid_m
-from gap.double_nut import preload_approach_m, solve_double_nut
-from gap.effects import effect_inputs
-from gap.forward import ForwardModel
-from gap.synth import design_campaign
+from ballscrew.gap.bench_thermal import build_responses, station_grid_m
+from ballscrew.gap.double_nut import preload_approach_m, solve_double_nut
+from ballscrew.gap.effects import effect_inputs
+from ballscrew.gap.forward import ForwardModel
+from ballscrew.gap.synth import design_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,7 +63,7 @@ def test_reduced_thermal_agrees_with_thermal1d_at_its_fixed_point(bench):
     import beam
 
     r = beam.thermal1d.solve(bench)
-    from gap.effects import effect_inputs
+    from ballscrew.gap.effects import effect_inputs
 
     c = design_campaign(bench)
     fm = ForwardModel(bench, c)
@@ -137,8 +137,8 @@ def test_reduced_model_agrees_with_the_pipeline_stages(bench):
     beam.thermal1d + beam.solve at the nominal state.  The isothermal load-displacement curves agree
     within 8 % (the reduced model is 4-7 % stiffer: rigid nut bodies, the beam's are elastic), the temperature rises within 20 %
     and the thermal preload changes share their sign."""
-    from gap.pipeline_backend import PipelineForwardModel
-    from gap.synth import default_tests
+    from ballscrew.gap.pipeline_backend import PipelineForwardModel
+    from ballscrew.gap.synth import default_tests
 
     c = design_campaign(bench, tests=default_tests(bench)[:2])
     r = ForwardModel(bench, c).predict(None)
@@ -156,8 +156,8 @@ def test_reduced_model_agrees_with_the_pipeline_stages(bench):
 @pytest.fixture(scope="module")
 def two_structures(bench):
     """The reduced model and the 1d pipeline backend (beam.solve) on one campaign."""
-    from gap.pipeline_backend import PipelineForwardModel
-    from gap.synth import default_tests
+    from ballscrew.gap.pipeline_backend import PipelineForwardModel
+    from ballscrew.gap.synth import default_tests
 
     c = design_campaign(bench, tests=default_tests(bench)[:1])
     return c, ForwardModel(bench, c), PipelineForwardModel(bench, c, thermal="1d")
@@ -208,13 +208,13 @@ def test_3d_backend_superposition_matches_a_direct_solve(bench):
 
     from fem3d.problem import problem_from_spec
     from fem3d.thermal import solve
-    from gap.pipeline_backend import PipelineForwardModel
-    from gap.synth import default_tests
+    from ballscrew.gap.pipeline_backend import PipelineForwardModel
+    from ballscrew.gap.synth import default_tests
 
     c = design_campaign(bench, tests=default_tests(bench)[1:2])
     t = c.tests[0]
     m3 = PipelineForwardModel(bench, c, thermal="3d", size_mm=16.0, nut_size_mm=7.0)
-    eff = __import__("gap.effects", fromlist=["effect_inputs"]).effect_inputs({"table_heat": {"power_W": 3.0}})
+    eff = __import__("ballscrew.gap.effects", fromlist=["effect_inputs"]).effect_inputs({"table_heat": {"power_W": 3.0}})
     sup = m3.thermal(t, eff)
     s_t = m3._specs[t.id]
     prob = dataclasses.replace(problem_from_spec(s_t, m3.mesh), table_heat_W=3.0)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gap.stats import bic, chi2_above_noise, fit_bounded, forward_selection
+from ballscrew.gap.stats import bic, chi2_above_noise, fit_bounded, forward_selection
 
 
 def test_linear_fit_recovers_parameters_and_covariance():

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import spec as spec_mod
-from gap.diagnose import diagnose
-from gap.forward import ForwardModel, measured_profiles
-from gap.synth import synthesize
-from gap.where import decompose, stage_share
+from ballscrew import spec as spec_mod
+from ballscrew.gap.diagnose import diagnose
+from ballscrew.gap.forward import ForwardModel, measured_profiles
+from ballscrew.gap.synth import synthesize
+from ballscrew.gap.where import decompose, stage_share
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 import beam
-import spec as spec_mod
+from ballscrew import spec as spec_mod
 from fem3d.mesh import mesh_cylinder
 from fem3d.problem import Face, Source, ThermalProblem
 from fem3d.thermal import solve
-from pipeline.run import run
+from ballscrew.pipeline.run import run
 from reduce import reduce_field
 
 T_AIR = 20.0

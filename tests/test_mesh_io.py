@@ -7,7 +7,7 @@ import meshio
 import numpy as np
 import pytest
 
-import spec
+from ballscrew import spec
 from fem3d.mesh import mesh_coaxial, mesh_cylinder, mesh_spec, write_msh
 from fem3d.mesh_io import read_msh
 

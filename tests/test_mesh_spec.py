@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import cad
-import spec
+from ballscrew import spec
 from fem3d import mesh_spec as mesh_spec_module
 from fem3d.mesh import MeshingError, mesh_spec
 

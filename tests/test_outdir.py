@@ -2,7 +2,7 @@
 
 import pytest
 
-from pipeline.outdir import atomic_output_dir
+from ballscrew.pipeline.outdir import atomic_output_dir
 
 
 def _siblings(tmp_path):

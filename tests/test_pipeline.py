@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import spec as spec_mod
-from pipeline import run as prun
-from pipeline.cli import main
-from pipeline.errors import StageError
+from ballscrew import spec as spec_mod
+from ballscrew.pipeline import run as prun
+from ballscrew.cli import main
+from ballscrew.pipeline.errors import StageError
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "examples" / "reference_bench.toml"
@@ -169,7 +169,7 @@ def test_sigint_to_the_command_keeps_previous(tmp_path):
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     env = dict(os.environ, CI="1", TMPDIR=str(scratch))
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "run", str(REF), "--out", str(out), "--no-cache"],
+    proc = subprocess.Popen([sys.executable, "-m", "ballscrew.cli", "run", str(REF), "--out", str(out), "--no-cache"],
                             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not list(scratch.glob("ballscrew-run-*/mesh.npz")):  # the mesh is written before the thermal solve

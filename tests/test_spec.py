@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-import spec
-from spec import SpecError
+from ballscrew import spec
+from ballscrew.spec import SpecError
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 REF = EXAMPLES / "reference_bench.toml"

@@ -11,8 +11,8 @@ import meshio
 import numpy as np
 import pytest
 
-import spec as specmod
-from fem3d import sources
+from ballscrew import spec as specmod
+from ballscrew.physics import friction as sources
 from fem3d.mesh import mesh_spec
 from fem3d.problem import Face, Source, ThermalProblem, ThermalProblemError, problem_from_spec
 from fem3d.thermal import solve, unit_responses, write_heat_balance_json

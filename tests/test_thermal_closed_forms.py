@@ -170,10 +170,10 @@ def test_fixed_point_of_radiation_and_free_convection(radiation, free_convection
     """Solid cylinder, uniform generation, adiabatic ends, losing heat by radiation
     eps sigma (T_s^4 - T_a^4) (reference eq. 3.3, not linearised here) and/or Morgan free convection
     h(T_s) (T_s - T_a) (eq. 3.15): T_s solves P/A = loss(T_s), the interior is T_s + q(R^2 - r^2)/(4k)."""
-    import spec as specmod
+    from ballscrew import spec as specmod
     from pathlib import Path
 
-    from fem3d import convection
+    from ballscrew.physics import convection
 
     bench = specmod.load(Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml")
     air = bench.operation.ambient_C

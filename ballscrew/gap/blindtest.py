@@ -21,6 +21,7 @@ from .diagnose import diagnose
 from .measurements import load_campaign
 from .pipeline_backend import BACKENDS
 from .synth import synthesize, write_synth
+from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -130,7 +131,7 @@ def run_blindtest(spec, trials_per_effect: int = 3, null_trials: int = 6, seed: 
     import time
 
     if backend not in BACKENDS:
-        raise ValueError(f"backend {backend!r}; allowed {BACKENDS}")
+        raise InputError(f"backend {backend!r}; allowed {BACKENDS}")
     kw = dict(diagnose_kw or {})
     kw["backend"] = backend
     if backend == "3d" and kw.get("mesh") is None:

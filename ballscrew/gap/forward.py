@@ -20,14 +20,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from beam.hertz import nut_axial_constant
-from fem3d import sources as fsrc
-from spec.model import FrictionTorqueCurve
+from ballscrew.physics import friction as fsrc
+from ballscrew.spec.model import FrictionTorqueCurve
 
 from .bench_thermal import build_responses
 from .double_nut import preload_approach_m, solve_double_nut
 from .effects import EffectInputs, effect_inputs
 from .measurements import Campaign, TestPoint
 from .nuisance import apply_nuisance
+from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +84,7 @@ class ForwardModel:
     def __init__(self, spec, campaign: Campaign, dx_mm: float = 10.0, nuisance: dict | None = None,
                  cache_size: int = 512):
         if not dx_mm > 0:
-            raise ValueError(f"dx_mm = {dx_mm}: must be > 0")
+            raise InputError(f"dx_mm = {dx_mm}: must be > 0")
         self.base_spec = spec
         self.spec = apply_nuisance(spec, nuisance)
         self.campaign = campaign
@@ -117,7 +118,7 @@ class ForwardModel:
         return s
 
     def friction_heat_W(self, t: TestPoint, eff: EffectInputs) -> float:
-        """Q_ns = M omega (eq. 3.5) by :func:`fem3d.sources.friction_heat_W`: M from the campaign's
+        """Q_ns = M omega (eq. 3.5) by :func:`ballscrew.physics.friction.friction_heat_W`: M from the campaign's
         measured torque curve, else the spec's curve, else M = F_n mu r_c (eq. 3.6) at the preload
         (scaled by ``preload_error``)."""
         if t.rpm == 0.0:
@@ -131,7 +132,7 @@ class ForwardModel:
         try:
             return fsrc.friction_heat_W(s)[0]
         except fsrc.SourceError as exc:
-            raise ValueError(f"test {t.id!r} at {t.rpm} rpm: no friction torque ({exc}; or give friction_torque.csv)") from exc
+            raise InputError(f"test {t.id!r} at {t.rpm} rpm: no friction torque ({exc}; or give friction_torque.csv)") from exc
 
     # ------------------------------------------------------------------ thermal stage
     def _responses(self, test_id: str, cond: float, conv: float):
@@ -170,7 +171,7 @@ class ForwardModel:
         powers = self.sources_W(t, eff)
         missing = [n for n, P in powers.items() if P != 0.0 and n not in ur.names]
         if missing:
-            raise ValueError(f"test {t.id!r}: heat source {missing} has no place in this assembly "
+            raise InputError(f"test {t.id!r}: heat source {missing} has no place in this assembly "
                              f"(heat_pad_W needs a table); sources here: {list(ur.names)}")
         T = ur.field({n: P for n, P in powers.items() if n in ur.names}, t.ambient_C + eff.ambient_offset_K)
         return {b.name: (b.x_m, T[b.name]) for b in ur.assembly.bars}

@@ -20,6 +20,7 @@ from .effects import effect_inputs
 from .forward import ForwardModel
 from .measurements import Campaign, DisplacementTable, TemperatureTable, TestPoint, write_campaign
 from .nuisance import NUISANCE
+from ballscrew.errors import SolveError
 
 SYNTH_DX_MM = 2.0  # the truth's cell size; the diagnosis runs at 10 mm
 LOAD_STEPS_N = tuple(-500.0 * i for i in range(7))  # 0 to -3 kN in 0.5 kN steps (reference sec. 6.1)
@@ -141,7 +142,7 @@ def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict |
                                            size_mm=0.5 * 14.0, nut_size_mm=0.5 * 6.0)
     pred = truth_model.predict(eff)
     if not pred.converged:
-        raise RuntimeError("synthetic truth: structural solve did not converge")
+        raise SolveError("synthetic truth: structural solve did not converge")
     d, t = design.displacement, design.temperatures
     u = pred.displacement_um + rng.normal(0.0, noise_um, len(d))
     T = pred.T_C + rng.normal(0.0, noise_K, len(t))

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ballscrew.errors import InputError
 
 
-class EffectError(ValueError):
+
+class EffectError(InputError):
     """An unknown effect id, parameter, or a value outside the physical bounds."""
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ballscrew.errors import InputError
 
-class MeasurementError(ValueError):
+
+class MeasurementError(InputError):
     """A defect in a measurement folder (DESIGN 4.1).
 
     ``file``, ``line`` (1-based, the header is line 1; ``None`` for whole-file defects) and

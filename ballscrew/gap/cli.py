@@ -13,10 +13,11 @@ import logging
 import sys
 import tomllib
 from pathlib import Path
+from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
 
-DEFAULT_SPEC = Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml"
+DEFAULT_SPEC = Path(__file__).resolve().parents[2] / "examples" / "reference_bench.toml"
 
 
 def _parse_value(text: str):
@@ -30,15 +31,15 @@ def _perturbations(items) -> dict:
     out = {}
     for item in items or ():
         if "=" not in item:
-            raise ValueError(f"--perturb {item!r}: expected FIELD=VALUE, e.g. nut2.length_mm=78")
+            raise InputError(f"--perturb {item!r}: expected FIELD=VALUE, e.g. nut2.length_mm=78")
         k, v = item.split("=", 1)
         out[k.strip()] = _parse_value(v.strip())
     return out
 
 
 def cmd_diagnose(args) -> int:
-    import spec as spec_mod
-    from pipeline.outdir import atomic_output_dir
+    from ballscrew import spec as spec_mod
+    from ballscrew.pipeline.outdir import atomic_output_dir
 
     from .diagnose import diagnose
     from .measurements import load_campaign
@@ -65,8 +66,8 @@ def cmd_diagnose(args) -> int:
 
 
 def cmd_synth(args) -> int:
-    import spec as spec_mod
-    from pipeline.outdir import atomic_output_dir
+    from ballscrew import spec as spec_mod
+    from ballscrew.pipeline.outdir import atomic_output_dir
 
     from .effects import parse_assignment
     from .synth import synthesize, write_synth
@@ -91,7 +92,7 @@ def cmd_synth(args) -> int:
 
 
 def cmd_blindtest(args) -> int:
-    import spec as spec_mod
+    from ballscrew import spec as spec_mod
 
     from .blindtest import run_blindtest
 

@@ -1,7 +1,9 @@
 """Errors of the pipeline layer."""
 
+from ballscrew.errors import SolveError
 
-class StageError(RuntimeError):
+
+class StageError(SolveError):
     """A pipeline stage failed or did not converge; ``stage`` names it (CLI exit code 1)."""
 
     def __init__(self, stage: str, message: str):

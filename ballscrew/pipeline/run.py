@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-import spec as spec_mod
+from ballscrew import spec as spec_mod
 
 from .errors import StageError
 from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key

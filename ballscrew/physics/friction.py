@@ -16,10 +16,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ballscrew.errors import InputError
+
 NUTS = ("nut1", "nut2")
 
 
-class SourceError(ValueError):
+class SourceError(InputError):
     """A heat-source input outside what the model allows."""
 
 

@@ -8,6 +8,7 @@ Gelman et al., Bayesian Data Analysis, sec. 3.5), so that they cannot pose as an
 from __future__ import annotations
 
 import dataclasses
+from ballscrew.errors import InputError
 
 # name: (kind, tolerance) -- handbook scatter of steel data (e.g. VDEh / Incropera Table A.1)
 NUISANCE = {
@@ -26,7 +27,7 @@ def apply_nuisance(spec, values: dict[str, float] | None):
         return spec
     unknown = set(values) - set(NUISANCE)
     if unknown:
-        raise ValueError(f"nuisance {sorted(unknown)} unknown; allowed {sorted(NUISANCE)}")
+        raise InputError(f"nuisance {sorted(unknown)} unknown; allowed {sorted(NUISANCE)}")
     mats = {}
     for name, m in spec.materials.items():
         k = m.thermal_conductivity_W_per_mK * (1.0 + values.get("conductivity", 0.0))

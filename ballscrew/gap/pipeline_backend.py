@@ -40,6 +40,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ballscrew.errors import InputError, SolveError
+
 from . import effects as fx
 from .effects import EffectInputs
 from .forward import ForwardModel, radial_growth_factor
@@ -61,16 +63,16 @@ def operator_grid(effect_id: str, per_side: int = GRID_PER_SIDE) -> np.ndarray:
     """
     p = fx.get(effect_id).params[0]
     if effect_id not in fx.THERMAL_OPERATOR_EFFECTS:
-        raise ValueError(f"operator_grid: {effect_id!r} does not change the thermal operator; "
+        raise InputError(f"operator_grid: {effect_id!r} does not change the thermal operator; "
                          f"allowed {fx.THERMAL_OPERATOR_EFFECTS}")
     if not (isinstance(per_side, int) and per_side >= 2):
-        raise ValueError(f"per_side = {per_side!r}: allowed an integer >= 2")
+        raise InputError(f"per_side = {per_side!r}: allowed an integer >= 2")
     lo = np.geomspace(p.lower, 1.0, per_side + 1)
     hi = np.geomspace(1.0, p.upper, per_side + 1)
     return np.concatenate([lo[:-1], [1.0], hi[1:]])
 
 
-class PipelineError(RuntimeError):
+class PipelineError(SolveError):
     """A stage of the pipeline backend did not converge."""
 
 
@@ -98,13 +100,13 @@ class PipelineForwardModel(ForwardModel):
                  size_mm: float = 14.0, nut_size_mm: float = 6.0, mesh=None, cache_size: int = 64,
                  interpolate: bool = False, grid_per_side: int = GRID_PER_SIDE):
         if thermal not in ("1d", "3d"):
-            raise ValueError(f"thermal backend {thermal!r}; allowed '1d', '3d'")
+            raise InputError(f"thermal backend {thermal!r}; allowed '1d', '3d'")
         super().__init__(spec, campaign, dx_mm=10.0, nuisance=nuisance, cache_size=cache_size)
         import beam
 
         self.kind = thermal
         if campaign.friction_rpm is not None:
-            from spec.model import FrictionTorqueCurve
+            from ballscrew.spec.model import FrictionTorqueCurve
 
             curve = FrictionTorqueCurve(tuple(float(v) for v in campaign.friction_rpm),
                                         tuple(float(v) for v in campaign.friction_torque_Nm))
@@ -120,7 +122,7 @@ class PipelineForwardModel(ForwardModel):
         self.mesh = None
         if thermal == "3d":
             if any(t.nut_position_mm is not None for t in campaign.tests):
-                raise ValueError("3d backend: tests with nut_position_mm need one mesh per position; use '1d'")
+                raise InputError("3d backend: tests with nut_position_mm need one mesh per position; use '1d'")
             from fem3d.mesh import mesh_spec
             from reduce import cut_planes
 
@@ -282,4 +284,4 @@ def make_model(backend: str, spec, campaign: Campaign, dx_mm: float = 10.0, nuis
     if backend in ("1d", "3d"):
         return PipelineForwardModel(spec, campaign, thermal=backend, nuisance=nuisance, mesh=mesh,
                                     interpolate=nuisance is None)
-    raise ValueError(f"backend {backend!r}; allowed {BACKENDS}")
+    raise InputError(f"backend {backend!r}; allowed {BACKENDS}")

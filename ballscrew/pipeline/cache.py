@@ -14,7 +14,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from spec._fields import to_dict
+from ballscrew.spec._fields import to_dict
 
 # bump when a stage's numerics change so stale entries are not reused
 STAGE_VERSIONS = {"mesh": 1, "thermal": 1}

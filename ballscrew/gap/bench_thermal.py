@@ -4,7 +4,7 @@ The parts, their cross-sections, exposed surfaces and thermal connections and th
 named sources of DESIGN 3.2 (``nut1_raceway``, ``nut2_raceway``, ``screw_band``,
 ``bearing_fixed``, ``bearing_floating``, ``heat_pad`` with a table, ``table_heat``) are those of
 :func:`beam.thermal1d.part_network`, on a station grid of at most ``dx`` through every part
-boundary.  Convection follows the spec's correlations (:mod:`fem3d.convection`, reference eqs.
+boundary.  Convection follows the spec's correlations (:mod:`ballscrew.physics.convection`, reference eqs.
 3.7-3.15) evaluated at a nominal surface rise, and radiation is linearised there, so that for
 fixed h the model is linear in the sources and the ambient (superposition, DESIGN 3.3):
 T = T_air + sum_s Q_s u_s with the unit responses u_s of :func:`beam.network1d.unit_responses`.
@@ -18,7 +18,8 @@ import numpy as np
 
 from beam.network1d import LineSource, UnitResponses, linear_operator, unit_responses
 from beam.thermal1d import part_network
-from fem3d import convection as cv
+from ballscrew.physics import convection as cv
+from ballscrew.errors import InputError
 
 NOMINAL_RISE_K = 3.0  # surface rise at which free convection and radiation are linearised
 
@@ -27,7 +28,7 @@ def station_grid_m(spec, dx_m: float) -> np.ndarray:
     """Stations along x [m] through every part end, thread range, the working band, the seat
     ends and the nut bodies (flange faces), with no cell longer than ``dx_m``, shape (n,)."""
     if not (isinstance(dx_m, (int, float)) and math.isfinite(dx_m) and dx_m > 0):
-        raise ValueError(f"dx_m: got {dx_m!r}; allowed: a finite length > 0 [m]")
+        raise InputError(f"dx_m: got {dx_m!r}; allowed: a finite length > 0 [m]")
     mm = 1e-3
     L = spec.screw.length_mm * mm
     breaks = {v * mm for p in spec.parts for v in spec.part_range_mm(p)}

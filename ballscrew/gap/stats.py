@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
+from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +80,7 @@ def fit_bounded(resid, x0, lower, upper, scale=None, scan: int = 0) -> FitResult
     x0 = np.clip(np.asarray(x0, dtype=float), lo, hi)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, dtype=float)
     if not np.all(hi > lo):
-        raise ValueError(f"bounds must satisfy lower < upper, got {lo} and {hi}")
+        raise InputError(f"bounds must satisfy lower < upper, got {lo} and {hi}")
     if scan and len(x0) == 1:
         grid = np.linspace(lo[0], hi[0], scan)
         vals = [float(np.sum(resid(np.array([g])) ** 2)) for g in grid]

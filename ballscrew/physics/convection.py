@@ -11,6 +11,7 @@ v = n lead / 60; bearing housings rest.
 from __future__ import annotations
 
 import numpy as np
+from ballscrew.errors import InputError
 
 G_M_PER_S2 = 9.81
 SIGMA_W_PER_M2K4 = 5.670374419e-8  # Stefan-Boltzmann constant (CODATA 2018)
@@ -89,7 +90,7 @@ def h_correlation(name, diameter_m, speed_m_per_s, T_s_C, T_air_C, air):
     elif name == "rotating_shaft":
         Nu = np.maximum(nusselt_rotating_shaft(Re, air.prandtl), nu_free)
     else:
-        raise ValueError(
+        raise InputError(
             f"convection correlation {name!r} unknown; allowed: 'free', 'combined', "
             "'rotating_cylinder', 'rotating_shaft' or a fixed h in W/(m2 K)"
         )
@@ -109,7 +110,7 @@ def group_speed_m_per_s(spec, group: str, diameter_m: float) -> float:
         return rpm / 60.0 * spec.screw.lead_mm * 1e-3
     if group == "resting":
         return 0.0
-    raise ValueError(f"surface group {group!r} unknown; allowed: 'screw', 'nuts', 'other', 'resting'")
+    raise InputError(f"surface group {group!r} unknown; allowed: 'screw', 'nuts', 'other', 'resting'")
 
 
 def h_for_role(spec, group: str, diameter_m: float, T_s_C):

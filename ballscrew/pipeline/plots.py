@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from ballscrew.errors import InputError
 
 FIGSIZE = (8.0, 5.0)
 DPI = 100
@@ -94,10 +95,10 @@ def render_temperature(path, vtu_path, clip_normal: str | None = "y", clim=None,
 
     grid = pv.read(str(vtu_path))
     if "T_C" not in grid.point_data:
-        raise ValueError(f"{vtu_path}: point data 'T_C' missing; arrays: {list(grid.point_data)}")
+        raise InputError(f"{vtu_path}: point data 'T_C' missing; arrays: {list(grid.point_data)}")
     if clip_normal is not None:
         if clip_normal not in ("x", "y", "z"):
-            raise ValueError(f"clip plane normal {clip_normal!r} unknown; allowed: 'x', 'y', 'z' or none")
+            raise InputError(f"clip plane normal {clip_normal!r} unknown; allowed: 'x', 'y', 'z' or none")
         # keep the half below the plane; the camera then looks at the cut face from above it
         grid = grid.clip(normal=clip_normal, origin=grid.center, invert=True)
     p = pv.Plotter(off_screen=True, window_size=list(window_size))

@@ -7,21 +7,18 @@ stderr naming the field), 1 an internal failure (the stage is named).
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import sys
 
-from spec import SpecError
-
-from .errors import StageError
+from ballscrew.errors import InputError, SolveError
 
 log = logging.getLogger("ballscrew")
 
 
 def _cmd_cad(args) -> int:
-    import spec as spec_mod
-
-    from .outdir import atomic_output_dir
+    from ballscrew import spec as spec_mod
+    from ballscrew.pipeline.errors import StageError
+    from ballscrew.pipeline.outdir import atomic_output_dir
 
     s = spec_mod.load(args.spec)  # bad input fails here, before any output exists
     from cad import build_assembly, export_step, part_volumes_mm3
@@ -30,7 +27,7 @@ def _cmd_cad(args) -> int:
         assembly = build_assembly(s)
         with atomic_output_dir(args.out) as tmp:
             export_step(assembly, tmp / "assembly.step")
-    except (SpecError, KeyboardInterrupt):
+    except (InputError, KeyboardInterrupt):
         raise
     except Exception as exc:
         raise StageError("cad", f"{type(exc).__name__}: {exc}") from exc
@@ -66,19 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _extra_commands():
-    """Subcommands of the later stages (imported here so that `cad` stays light)."""
-    from . import run_cmd
+    """Subcommands of the later stages (their modules import their stages lazily)."""
+    from ballscrew.gap import cli as gap_cli
+    from ballscrew.pipeline import run_cmd
 
-    out = [run_cmd.add_subcommands]
-    try:
-        gap_cli = importlib.import_module("gap.cli")
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("gap.cli",):
-            raise
-        log.debug("gap commands unavailable: %s", exc)
-    else:
-        out.append(gap_cli.add_subcommands)
-    return out
+    return [run_cmd.add_subcommands, gap_cli.add_subcommands]
 
 
 def _one_line(exc: BaseException) -> str:
@@ -94,17 +83,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     try:
         return int(args.func(args) or 0)
-    except (SpecError, FileNotFoundError, ValueError) as exc:
-        # bad input: SpecError, MeasurementError and the like subclass ValueError; stages wrap
-        # their internal failures in StageError, so a ValueError here is the user's input
+    except (InputError, FileNotFoundError) as exc:
+        # bad input: every input check of the project raises an InputError (ballscrew.errors)
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except StageError as exc:
+    except SolveError as exc:
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("interrupted; no output written", file=sys.stderr)
         return 130
+    except Exception as exc:  # a defect of ours, never reported as bad input
+        log.debug("internal error", exc_info=True)
+        print(f"internal error ({type(exc).__name__}): {_one_line(exc)}; please report it with the input", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

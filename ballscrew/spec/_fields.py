@@ -15,10 +15,12 @@ import types
 import typing
 from typing import Any
 
+from ballscrew.errors import InputError
+
 MISSING = dataclasses.MISSING
 
 
-class SpecError(ValueError):
+class SpecError(InputError):
     """A spec value is missing, of the wrong type, out of range or inconsistent.
 
     ``field`` is the dotted path of the offending key (``nut1.length_mm``).

@@ -1,0 +1,55 @@
+"""ballscrew: the thermal-elastic model of a preloaded double-nut ball screw.
+
+The API a notebook needs::
+
+    import ballscrew
+    spec = ballscrew.load_spec("examples/reference_bench.toml")
+    result = ballscrew.run(spec)                 # CAD, mesh, 3D thermal, reduction, beam
+    result.to_dataframe("stiffness")             # pandas tables of every output
+    campaign = ballscrew.load_campaign("bench_data/", spec)
+    report = ballscrew.diagnose(spec, campaign)  # where, which effect, how far
+
+Names are imported on first use (PEP 562), so ``import ballscrew`` stays light and the lower
+stages (``cad``, ``fem3d``, ``reduce``, ``beam``) can import ``ballscrew.spec`` and
+``ballscrew.errors`` without pulling in the pipeline above them.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib import metadata
+
+try:
+    __version__ = metadata.version("ballscrew")
+except metadata.PackageNotFoundError:  # a source tree that was not installed
+    __version__ = "0+unknown"
+
+# public name -> (module, attribute)
+_API = {
+    "load_spec": ("ballscrew.spec", "load"),
+    "Spec": ("ballscrew.spec", "Spec"),
+    "SpecError": ("ballscrew.spec", "SpecError"),
+    "InputError": ("ballscrew.errors", "InputError"),
+    "SolveError": ("ballscrew.errors", "SolveError"),
+    "run": ("ballscrew.pipeline.run", "run"),
+    "RunResult": ("ballscrew.pipeline.run", "RunResult"),
+    "load_campaign": ("ballscrew.gap.measurements", "load_campaign"),
+    "diagnose": ("ballscrew.gap.diagnose", "diagnose"),
+    "synthesize": ("ballscrew.gap.synth", "synthesize"),
+}
+
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str):
+    try:
+        module, attr = _API[name]
+    except KeyError:
+        raise AttributeError(f"module 'ballscrew' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(__all__)

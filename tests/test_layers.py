@@ -1,0 +1,132 @@
+"""Imports run one way: errors, spec, physics <- cad <- fem3d; reduce and beam take arrays; the
+pipeline, the diagnosis and the CLI on top (docs/architecture.md).
+
+Every import statement of every module is read with ``ast`` (nested imports included), so a
+lazy import inside a function counts as much as one at the top of the file.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# layer -> the project layers it may import (besides itself)
+ALLOWED = {
+    "ballscrew.errors": set(),
+    "ballscrew.spec": {"ballscrew.errors"},
+    "ballscrew.physics": {"ballscrew.errors", "ballscrew.spec"},
+    "cad": {"ballscrew.errors", "ballscrew.spec"},
+    "fem3d": {"ballscrew.errors", "ballscrew.spec", "ballscrew.physics", "cad"},
+    "reduce": {"ballscrew.errors"},
+    "beam": {"ballscrew.errors", "ballscrew.spec", "ballscrew.physics"},
+    "ballscrew.pipeline": {
+        "ballscrew.errors",
+        "ballscrew.spec",
+        "ballscrew.physics",
+        "cad",
+        "fem3d",
+        "reduce",
+        "beam",
+        "ballscrew",
+    },
+    "ballscrew.gap": {
+        "ballscrew.errors",
+        "ballscrew.spec",
+        "ballscrew.physics",
+        "cad",
+        "fem3d",
+        "reduce",
+        "beam",
+        "ballscrew.pipeline",
+        "ballscrew",
+    },
+}
+# libraries whose state the lower stages keep inside cad/ and fem3d/ (DESIGN: reduce and beam take arrays)
+FORBIDDEN_LIBS = {
+    "reduce": {"gmsh", "cadquery", "OCP", "skfem"},
+    "beam": {"gmsh", "cadquery", "OCP", "skfem", "pyvista"},
+}
+TOP = {"ballscrew"}  # the package's own modules not in a layer (cli, __init__, studies) may import anything
+
+
+def _layer(module: str) -> str | None:
+    best = None
+    for layer in list(ALLOWED) + list(TOP):
+        if (module == layer or module.startswith(layer + ".")) and (best is None or len(layer) > len(best)):
+            best = layer
+    return best
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _imports(text: str, module: str, is_package: bool) -> list[tuple[int, str]]:
+    """(line, imported module) of every import in ``text``, relative imports resolved."""
+    package = module if is_package else module.rpartition(".")[0]
+    out = []
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                name = ".".join(base + ([node.module] if node.module else []))
+            else:
+                name = node.module
+            out.append((node.lineno, name))
+            if name == "ballscrew":  # from ballscrew import spec -> ballscrew.spec
+                out += [(node.lineno, f"ballscrew.{a.name}") for a in node.names]
+    return out
+
+
+def violations(module: str, text: str, is_package: bool = False) -> list[str]:
+    """Imports of ``module`` (source ``text``) that point up the layer order."""
+    own = _layer(module)
+    if own is None:
+        return [f"{module}: not in any layer"]
+    bad = []
+    for line, name in _imports(text, module, is_package):
+        if own in FORBIDDEN_LIBS and name.split(".")[0] in FORBIDDEN_LIBS[own]:
+            bad.append(f"line {line}: {name} (library kept out of {own})")
+        target = _layer(name)
+        if target is None or target == own or own in TOP or name == "ballscrew":
+            continue
+        if target not in ALLOWED[own]:
+            bad.append(f"line {line}: {name} ({own} may import {sorted(ALLOWED[own]) or 'no project layer'})")
+    return bad
+
+
+def _sources():
+    for folder in ("ballscrew", "cad", "fem3d", "reduce", "beam"):
+        yield from sorted((ROOT / folder).rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", list(_sources()), ids=lambda p: str(p.relative_to(ROOT)))
+def test_imports_point_down_the_layers(path):
+    bad = violations(_module_name(path), path.read_text(encoding="utf-8"), path.name == "__init__.py")
+    assert not bad, f"{path.relative_to(ROOT)} imports against the layer order:\n  " + "\n  ".join(bad)
+
+
+@pytest.mark.parametrize(
+    "module, text",
+    [
+        ("beam.thermal1d", "from fem3d import convection\n"),
+        ("beam.solve", "def f():\n    from ballscrew.pipeline import run\n"),
+        ("reduce.io", "import gmsh\n"),
+        ("ballscrew.pipeline.run", "from ballscrew.gap import diagnose\n"),
+        ("cad.assembly", "import reduce\n"),
+        ("ballscrew.spec.model", "from ballscrew import physics\n"),
+    ],
+)
+def test_an_upward_import_is_flagged(module, text):
+    assert violations(module, text)
