@@ -95,7 +95,9 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except Exception as exc:  # a defect of ours, never reported as bad input
         log.debug("internal error", exc_info=True)
-        print(f"internal error ({type(exc).__name__}): {_one_line(exc)}; please report it with the input", file=sys.stderr)
+        print(
+            f"internal error ({type(exc).__name__}): {_one_line(exc)}; please report it with the input", file=sys.stderr
+        )
         return 1
 
 

@@ -13,5 +13,15 @@ from .result import BeamResult
 from .solve import solve
 
 __all__ = [
-    "hertz", "thermal1d", "network1d", "write_load_displacement_csv", "write_stiffness_csv", "write_ball_loads_csv",
-    "BeamInputError", "BeamLayout", "layout", "BeamResult", "solve"]
+    "hertz",
+    "thermal1d",
+    "network1d",
+    "write_load_displacement_csv",
+    "write_stiffness_csv",
+    "write_ball_loads_csv",
+    "BeamInputError",
+    "BeamLayout",
+    "layout",
+    "BeamResult",
+    "solve",
+]

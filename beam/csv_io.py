@@ -44,9 +44,7 @@ def _num(v: float) -> str:
 
 def write_load_displacement_csv(path, results) -> Path:
     """``load_displacement.csv``: case, force_N, displacement_um (one row per load step)."""
-    rows = [
-        (case, _num(f), _num(d)) for case, r in _checked(results) for f, d in zip(r.force_N, r.displacement_um)
-    ]
+    rows = [(case, _num(f), _num(d)) for case, r in _checked(results) for f, d in zip(r.force_N, r.displacement_um)]
     return _write(path, LOAD_DISPLACEMENT_COLUMNS, rows)
 
 
@@ -56,7 +54,13 @@ def write_stiffness_csv(path, results) -> Path:
     The secant stiffness of the first step (the zero-load reference of the curve) is ``nan``.
     """
     rows = [
-        (case, _num(row["force_N"]), _num(row["displacement_um"]), _num(row["secant_N_per_um"]), _num(row["tangent_N_per_um"]))
+        (
+            case,
+            _num(row["force_N"]),
+            _num(row["displacement_um"]),
+            _num(row["secant_N_per_um"]),
+            _num(row["tangent_N_per_um"]),
+        )
         for case, r in _checked(results)
         for row in r.stiffness_rows()
     ]

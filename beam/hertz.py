@@ -101,7 +101,14 @@ def ellipticity(F_rho: float) -> tuple[float, float, float]:
     if F_rho < 1e-12:
         return 1.0, math.pi / 2.0, math.pi / 2.0
     # F(m) rises monotonically from 0 (m -> 0, F ~ 3 m / 8) to 1 (m -> 1).
-    m = brentq(lambda m: curvature_difference(m) - F_rho, 1e-14, 1.0 - 1e-16, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
+    m = brentq(
+        lambda m: curvature_difference(m) - F_rho,
+        1e-14,
+        1.0 - 1e-16,
+        xtol=1e-300,
+        rtol=4 * np.finfo(float).eps,
+        maxiter=500,
+    )
     return 1.0 / math.sqrt(1.0 - m), float(ellipk(m)), float(ellipe(m))
 
 

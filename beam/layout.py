@@ -81,9 +81,7 @@ def sensor_point_mm(spec) -> float:
         return spec.nut1.x_start_mm
     a, b = spec.part_range_mm("nut1")
     if not (a - 1e-9 <= x <= b + 1e-9):
-        raise BeamInputError(
-            f"sensors.displacement_x_mm: got {x!r}; allowed: a point on nut 1, {a:g}..{b:g} mm"
-        )
+        raise BeamInputError(f"sensors.displacement_x_mm: got {x!r}; allowed: a point on nut 1, {a:g}..{b:g} mm")
     return x
 
 

@@ -159,7 +159,9 @@ class _Triplets:
     def matrix(self, n):
         if not self.vals:
             return sp.csr_matrix((n, n))
-        return sp.csr_matrix((np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))), shape=(n, n))
+        return sp.csr_matrix(
+            (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))), shape=(n, n)
+        )
 
 
 @dataclass(frozen=True)
@@ -245,7 +247,7 @@ class Assembly:
                 per_face.append((f, i, h * P * L))
             else:
                 Tn = T[dof[i]]
-                h = (f.h(float(Tn[0])) if callable(f.h) else float(f.h))
+                h = f.h(float(Tn[0])) if callable(f.h) else float(f.h)
                 if f.emissivity > 0 and h_rad is not None:
                     h = h + f.emissivity * float(h_rad(Tn)[0])
                 g = np.array([h * f.area_m2])
@@ -349,7 +351,9 @@ def _face_losses(asm: Assembly, per_face, T, T_air_C) -> dict:
     return losses
 
 
-def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None, tol_K=1e-6, max_iterations=30) -> NetworkResult:
+def solve_network(
+    bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None, tol_K=1e-6, max_iterations=30
+) -> NetworkResult:
     """Assemble and solve; iterate h(T) to a fixed point.  See the module docstring."""
     asm = assemble(bars, faces, links)
     n = asm.n
@@ -379,9 +383,14 @@ def solve_network(bars, faces=(), links=(), sources=(), T_air_C=20.0, h_rad=None
     mismatch = abs(q_in - q_out) / q_in if q_in > 0 else abs(q_out)
     T_nodes = T[asm.dof]
     return NetworkResult(
-        converged, it, change,
+        converged,
+        it,
+        change,
         {b.name: T_nodes[asm.offsets[b.name] : asm.offsets[b.name] + len(b.x_m)] for b in asm.bars},
-        {b.name: b.x_m for b in asm.bars}, src_W, losses, mismatch,
+        {b.name: b.x_m for b in asm.bars},
+        src_W,
+        losses,
+        mismatch,
     )
 
 

@@ -52,6 +52,7 @@ def newton(fun, x0: np.ndarray, tol: float, max_iterations: int, max_halvings: i
     any group of unknowns can have) is below ``tol``, or when every residual entry is below ``tol``
     and the 1-norm has reached the round-off floor (or no descent is left).
     """
+
     def call(x):
         out = fun(x)
         return (out[0], out[1], out[2]) if len(out) == 3 else (out[0], out[1], 0.0)

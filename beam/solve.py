@@ -46,7 +46,9 @@ def temperature_rise_K(spec, lay: BeamLayout, system: BeamSystem, temperatures) 
     if temperatures is None:
         return None
     if not hasattr(temperatures, "items"):
-        raise BeamInputError(f"temperatures: got {type(temperatures).__name__}; allowed: dict component -> array of T_C")
+        raise BeamInputError(
+            f"temperatures: got {type(temperatures).__name__}; allowed: dict component -> array of T_C"
+        )
     T_ref = spec.operation.ref_temperature_C
     dT = np.zeros(len(system.dof))
     for comp, T in temperatures.items():
@@ -55,7 +57,8 @@ def temperature_rise_K(spec, lay: BeamLayout, system: BeamSystem, temperatures) 
                 log.debug("temperatures[%r]: not a beam component, ignored", comp)
                 continue
             raise BeamInputError(
-                f"temperatures: unknown component {comp!r}; allowed: {list(lay.nodes_x_m)} (or other spec parts, ignored)"
+                f"temperatures: unknown component {comp!r}; allowed: {list(lay.nodes_x_m)} (or other "
+                "spec parts, ignored)"
             )
         T = np.asarray(T, dtype=float)
         n = len(lay.nodes_x_m[comp])
@@ -105,6 +108,7 @@ def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit, growth=None):
 
     Returns (q, outcome of the last Newton solve, iterations per increment, failed_fraction).
     """
+
     def fun_at(f, g):
         def fun(x):
             r, st = system.internal_force(x, lam, f, g)
@@ -135,8 +139,13 @@ def _march(system, q, lam, f_from, f_to, n_increments, tol, maxit, growth=None):
     return q, out, iters, None
 
 
-def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: hertz.BallContact | None = None,
-          radial_factor: float | None = None) -> BeamResult:
+def solve(
+    spec,
+    temperatures=None,
+    layout: BeamLayout | None = None,
+    contact: hertz.BallContact | None = None,
+    radial_factor: float | None = None,
+) -> BeamResult:
     """Preloaded double nut under an optional temperature field and the spec's load steps.
 
     Parameters
@@ -171,7 +180,14 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
 
     ref = _reference_state(system, spec, tol, maxit)
     if not ref.converged:
-        return BeamResult(False, f"reference state: {ref.message}", "reference state", ref.residual, reference_iterations=ref.iterations, **base)
+        return BeamResult(
+            False,
+            f"reference state: {ref.message}",
+            "reference state",
+            ref.residual,
+            reference_iterations=ref.iterations,
+            **base,
+        )
     q_ref, lam = ref.x[:-1], float(ref.x[-1])
     before = system.axial_preload_N(system.ball_state(q_ref, lam))
 
@@ -181,12 +197,27 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     q = q_ref
     thermal_iters: list[int] = []
     if dT is not None:
-        q, out, thermal_iters, failed = _march(system, q, lam, zero, f_th, spec.beam.thermal_increments, tol, maxit,
-                                               None if g_th is None else (0.0 * g_th, g_th))
+        q, out, thermal_iters, failed = _march(
+            system,
+            q,
+            lam,
+            zero,
+            f_th,
+            spec.beam.thermal_increments,
+            tol,
+            maxit,
+            None if g_th is None else (0.0 * g_th, g_th),
+        )
         if failed is not None:
             return BeamResult(
-                False, f"thermal load: {out.message}", f"thermal load at {failed:.4g} of full", out.residual,
-                reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters), misfit_um=lam * 1e6, **base,
+                False,
+                f"thermal load: {out.message}",
+                f"thermal load at {failed:.4g} of full",
+                out.residual,
+                reference_iterations=ref.iterations,
+                thermal_iterations=tuple(thermal_iters),
+                misfit_um=lam * 1e6,
+                **base,
             )
     after = system.axial_preload_N(system.ball_state(q, lam, g_th))
     preload = {n: {"before": before[n], "after": after[n]} for n in NUTS}
@@ -208,13 +239,28 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     rec = {"iters": [], "disp": [], "tan": [], "Q": [], "Qax": [], "u": [], "spacer": []}
     sp_elems = system.elem_component == "spacer"
     for k, F in enumerate(forces):
-        q, out, iters, failed = _march(system, q, lam, F_prev * e_load + f_th, F * e_load + f_th, 1, tol, maxit,
-                                       None if g_th is None else (g_th, g_th))
+        q, out, iters, failed = _march(
+            system,
+            q,
+            lam,
+            F_prev * e_load + f_th,
+            F * e_load + f_th,
+            1,
+            tol,
+            maxit,
+            None if g_th is None else (g_th, g_th),
+        )
         if failed is not None:
             return BeamResult(
-                False, f"load step {k} ({F:g} N): {out.message}", f"load step {k} ({F:g} N)", out.residual,
-                reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters),
-                iterations=tuple(rec["iters"]), misfit_um=lam * 1e6, **base,
+                False,
+                f"load step {k} ({F:g} N): {out.message}",
+                f"load step {k} ({F:g} N)",
+                out.residual,
+                reference_iterations=ref.iterations,
+                thermal_iterations=tuple(thermal_iters),
+                iterations=tuple(rec["iters"]),
+                misfit_um=lam * 1e6,
+                **base,
             )
         F_prev = F
         st = system.ball_state(q, lam, g_th)
@@ -239,19 +285,33 @@ def solve(spec, temperatures=None, layout: BeamLayout | None = None, contact: he
     U = np.asarray(rec["u"]).reshape(len(forces), len(system.dof))
     comps = lay.components
     res = BeamResult(
-        True, "converged", None, float(out.residual) if len(forces) else float(ref.residual),
-        iterations=tuple(rec["iters"]), reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters),
-        force_N=forces, displacement_um=disp * 1e6, secant_N_per_um=secant * 1e-6,
+        True,
+        "converged",
+        None,
+        float(out.residual) if len(forces) else float(ref.residual),
+        iterations=tuple(rec["iters"]),
+        reference_iterations=ref.iterations,
+        thermal_iterations=tuple(thermal_iters),
+        force_N=forces,
+        displacement_um=disp * 1e6,
+        secant_N_per_um=secant * 1e-6,
         tangent_N_per_um=np.asarray(rec["tan"]) * 1e-6,
         ball_x_mm={n: lay.ball_x_m[n] * 1e3 for n in NUTS},
         ball_normal_load_N={n: Qs[:, system.ball_nut == n] for n in NUTS},
         ball_axial_load_N={n: Qa[:, system.ball_nut == n] for n in NUTS},
         node_x_mm={c: lay.nodes_x_m[c] * 1e3 for c in comps},
-        node_displacement_um={c: U[:, system.offsets[c] : system.offsets[c] + len(lay.nodes_x_m[c])] * 1e6 for c in comps},
-        preload_N=preload, spacer_force_N=np.asarray(rec["spacer"]), misfit_um=lam * 1e6, **base,
+        node_displacement_um={
+            c: U[:, system.offsets[c] : system.offsets[c] + len(lay.nodes_x_m[c])] * 1e6 for c in comps
+        },
+        preload_N=preload,
+        spacer_force_N=np.asarray(rec["spacer"]),
+        misfit_um=lam * 1e6,
+        **base,
     )
     log.info(
         "beam solve: %d balls, %d Newton iterations, preload %s",
-        system.n_balls, res.total_iterations, {n: round(preload[n]["after"], 3) for n in NUTS},
+        system.n_balls,
+        res.total_iterations,
+        {n: round(preload[n]["after"], 3) for n in NUTS},
     )
     return res

@@ -156,9 +156,15 @@ class BeamSystem:
         Rp = 0.5e-3 * spec.screw.pitch_diameter_mm
         r_s, r_n = spec.contact.screw_conformity * D, spec.contact.nut_conformity * D
         self.groove = dict(
-            cos_a=float(np.cos(a0)), sin_a=float(np.sin(a0)), cos_phi=float(np.cos(spec.lead_angle_rad)),
-            half_D_m=0.5 * D, r_s_m=r_s, r_n_m=r_n, A0_m=r_s + r_n - D,
-            R_Cs_m=Rp + (r_s - 0.5 * D) * np.cos(a0), R_Cn_m=Rp - (r_n - 0.5 * D) * np.cos(a0),
+            cos_a=float(np.cos(a0)),
+            sin_a=float(np.sin(a0)),
+            cos_phi=float(np.cos(spec.lead_angle_rad)),
+            half_D_m=0.5 * D,
+            r_s_m=r_s,
+            r_n_m=r_n,
+            A0_m=r_s + r_n - D,
+            R_Cs_m=Rp + (r_s - 0.5 * D) * np.cos(a0),
+            R_Cn_m=Rp - (r_n - 0.5 * D) * np.cos(a0),
         )
         self.varying_angle = spec.contact.contact_angle_model == "varying"
         self.ball_alpha_screw = spec.material_of("screw").thermal_expansion_per_K

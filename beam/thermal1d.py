@@ -116,7 +116,9 @@ def _section_m(spec, part, x_m):
     if part in NUTS:
         n = getattr(spec, part)
         a, b = n.body_range_mm
-        D = 1e-3 * np.where((mid_mm >= a) & (mid_mm <= b), n.outer_diameter_mm, n.flange_diameter_mm or n.outer_diameter_mm)
+        D = 1e-3 * np.where(
+            (mid_mm >= a) & (mid_mm <= b), n.outer_diameter_mm, n.flange_diameter_mm or n.outer_diameter_mm
+        )
         return math.pi / 4.0 * (D**2 - (1e-3 * n.bore_diameter_mm) ** 2), D
     if part == "spacer":
         s = spec.spacer
@@ -128,9 +130,14 @@ def _section_m(spec, part, x_m):
         return np.full(len(mid_mm), A), np.full(len(mid_mm), 1e-3 * (t.top_z_mm - t.bottom_z_mm))
     h = getattr(spec, part)
     d_seat = 1e-3 * (spec.screw.bearing_seat_diameter_mm or spec.screw.outer_diameter_mm)
-    return np.full(len(mid_mm), _annulus(d_seat, 1e-3 * h.outer_diameter_mm)), np.full(len(mid_mm), 1e-3 * h.outer_diameter_mm)
+    return np.full(len(mid_mm), _annulus(d_seat, 1e-3 * h.outer_diameter_mm)), np.full(
+        len(mid_mm), 1e-3 * h.outer_diameter_mm
+    )
 
-def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, convection_factor: float = 1.0) -> PartNetwork:
+
+def part_network(
+    spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, convection_factor: float = 1.0
+) -> PartNetwork:
     """Bars, convecting faces and thermal connections of the spec's parts on the stations ``grid_m``.
 
     Parameters
@@ -148,7 +155,10 @@ def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, con
         with h as callables h(T_mean_C) (free convection) for :func:`beam.network1d.solve_network`
         or :func:`beam.network1d.linear_operator`, and the places of the named heat sources.
     """
-    for name, v in (("nut_screw_conductance_factor", nut_screw_conductance_factor), ("convection_factor", convection_factor)):
+    for name, v in (
+        ("nut_screw_conductance_factor", nut_screw_conductance_factor),
+        ("convection_factor", convection_factor),
+    ):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
             raise BeamInputError(f"{name}: got {v!r}; allowed: a finite number >= 0")
     th = spec.thermal
@@ -230,7 +240,11 @@ def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, con
             n1 = spec.nut1
             if n1.has_flange:
                 ring = _annulus(1e-3 * n1.outer_diameter_mm, 1e-3 * n1.flange_diameter_mm)
-                fl = n1.x_start_mm + n1.flange_length_mm if n1.flange_at == "start" else n1.x_end_mm - n1.flange_length_mm
+                fl = (
+                    n1.x_start_mm + n1.flange_length_mm
+                    if n1.flange_at == "start"
+                    else n1.x_end_mm - n1.flange_length_mm
+                )
                 for node in (0, len(x) - 1):
                     if abs(x[node] - 1e-3 * fl) < 1e-9:
                         ends[node] = max(ends[node] - ring, 0.0)
@@ -240,12 +254,15 @@ def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, con
         steps = np.flatnonzero(np.abs(np.diff(A)) > 1e-12)
         if p == "nut1" and spec.table is not None:
             # the flange's back face rests against the table's end face (bonded there)
-            steps = [e for e in steps if abs(x[e + 1] - rng["table"][0]) > 1e-9 and abs(x[e + 1] - rng["table"][1]) > 1e-9]
+            steps = [
+                e for e in steps if abs(x[e + 1] - rng["table"][0]) > 1e-9 and abs(x[e + 1] - rng["table"][1]) > 1e-9
+            ]
         for e in steps:
-            faces.append(Face(f"{p}_air", p, "point", h, node=int(e + 1), area_m2=float(abs(A[e + 1] - A[e])), emissivity=eps(p)))
+            faces.append(
+                Face(f"{p}_air", p, "point", h, node=int(e + 1), area_m2=float(abs(A[e + 1] - A[e])), emissivity=eps(p))
+            )
 
     # ---------------------------------------------------------------- thermal connections
-    r_s = 0.5e-3 * spec.screw.outer_diameter_mm
     R_screw_core = 1.0 / (8.0 * math.pi * k["screw"])
     for n in NUTS:
         nut = getattr(spec, n)
@@ -266,7 +283,11 @@ def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, con
         if nut.has_flange:
             # the flange's back face bonded to the table's end face: axial conduction through half
             # the flange over the contact ring (an approximation of this module)
-            x_fl = 1e-3 * (nut.x_start_mm + nut.flange_length_mm if nut.flange_at == "start" else nut.x_end_mm - nut.flange_length_mm)
+            x_fl = 1e-3 * (
+                nut.x_start_mm + nut.flange_length_mm
+                if nut.flange_at == "start"
+                else nut.x_end_mm - nut.flange_length_mm
+            )
             if min(abs(x_fl - rng["table"][0]), abs(x_fl - rng["table"][1])) < 1e-9:
                 ring = _annulus(1e-3 * nut.outer_diameter_mm, 1e-3 * nut.flange_diameter_mm)
                 R_ax = 0.5e-3 * nut.flange_length_mm / (k["nut1"] * ring)
@@ -280,8 +301,10 @@ def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, con
                 links.append(Link(n, "spacer", x0, bonded=True))
             else:
                 nut = getattr(spec, n)
-                area = _annulus(1e-3 * max(nut.bore_diameter_mm, spec.spacer.bore_diameter_mm),
-                                1e-3 * min(nut.outer_diameter_mm, spec.spacer.outer_diameter_mm))
+                area = _annulus(
+                    1e-3 * max(nut.bore_diameter_mm, spec.spacer.bore_diameter_mm),
+                    1e-3 * min(nut.outer_diameter_mm, spec.spacer.outer_diameter_mm),
+                )
                 links.append(Link(n, "spacer", x0, G_point=th.spacer_nut_conductance_W_per_m2K * area))
     else:
         links.append(Link("nut1", "nut2", rng["nut1"][1], bonded=True))
@@ -294,7 +317,6 @@ def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, con
                 R += 1.0 / (th.bearing_screw_conductance_W_per_m2K * 2.0 * math.pi * r_i)
             links.append(Link(bname, "screw", rng[bname][0], rng[bname][1], G_per_m=1.0 / R))
 
-
     # ---------------------------------------------------------------- places of the named sources
     places = {f"{n}_raceway": (n, rng[n][0], rng[n][1]) for n in NUTS}
     band = 1e-3 * np.asarray(spec.working_band_mm)
@@ -304,7 +326,10 @@ def part_network(spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, con
     a, b = rng["table"] if spec.table is not None else 1e-3 * np.asarray(spec.nut1.body_range_mm)
     places["table_heat"] = ("nut1", a, b)
     xs = bars["screw"].x_m
-    seats = {"bearing_fixed": (0.0, 1e-3 * spec.seat_fixed_end_mm), "bearing_floating": (1e-3 * spec.seat_floating_start_mm, 1e-3 * spec.screw.length_mm)}
+    seats = {
+        "bearing_fixed": (0.0, 1e-3 * spec.seat_fixed_end_mm),
+        "bearing_floating": (1e-3 * spec.seat_floating_start_mm, 1e-3 * spec.screw.length_mm),
+    }
     for bname in ("bearing_fixed", "bearing_floating"):
         if bname in bars:
             places[bname] = (bname, rng[bname][0], rng[bname][1])
@@ -357,8 +382,12 @@ def solve(
 
     lay = layout if layout is not None else make_layout(spec)
     T_air = spec.operation.ambient_C + ambient_offset_K
-    net = part_network(spec, _grid(spec, lay), nut_screw_conductance_factor=nut_screw_conductance_factor,
-                       convection_factor=convection_factor)
+    net = part_network(
+        spec,
+        _grid(spec, lay),
+        nut_screw_conductance_factor=nut_screw_conductance_factor,
+        convection_factor=convection_factor,
+    )
     th, bars, parts, pl = spec.thermal, net.bars, list(net.bars), net.places
     sources = []
     # ---------------------------------------------------------------- sources
@@ -373,15 +402,23 @@ def solve(
         sources.append(LineSource("heat_pad", *pl["heat_pad"], spec.operation.heat_pad_W))
     if table_heat_W > 0:
         sources.append(LineSource("table_heat", *pl["table_heat"], table_heat_W))
-    for bname, own in (("bearing_fixed", spec.operation.bearing_heat_fixed_W), ("bearing_floating", spec.operation.bearing_heat_floating_W)):
+    for bname, own in (
+        ("bearing_fixed", spec.operation.bearing_heat_fixed_W),
+        ("bearing_floating", spec.operation.bearing_heat_floating_W),
+    ):
         P = own + 0.5 * bearing_heat_W
         if P > 0:
             sources.append(LineSource(bname, *pl[bname], P))
 
     res = solve_network(
-        list(bars.values()), net.faces, net.links, sources, T_air_C=T_air,
+        list(bars.values()),
+        net.faces,
+        net.links,
+        sources,
+        T_air_C=T_air,
         h_rad=lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air),
-        tol_K=th.tolerance_K, max_iterations=th.max_iterations,
+        tol_K=th.tolerance_K,
+        max_iterations=th.max_iterations,
     )
     fields, temps = {}, {}
     for p in parts:
@@ -394,5 +431,7 @@ def solve(
         temps[p] = fields[p][1]
     balance = {"sources_W": res.sources_W, "losses_W": res.losses_W, "relative_mismatch": res.relative_mismatch}
     if not res.converged:
-        log.warning("1D thermal: h fixed point not converged after %d iterations (change %.3g K)", res.iterations, res.change_K)
+        log.warning(
+            "1D thermal: h fixed point not converged after %d iterations (change %.3g K)", res.iterations, res.change_K
+        )
     return Thermal1DResult(res.converged, res.iterations, res.change_K, fields, temps, balance)

@@ -49,26 +49,38 @@ def main(argv=None) -> int:
 
     print(f"spec: {path.name}")
     print(f"balls: nut1 {r.n_balls['nut1']}, nut2 {r.n_balls['nut2']}; beam nodes {lay.n_nodes()}")
-    print(f"layout {t_layout * 1e3:.1f} ms; 1D thermal {t_thermal * 1e3:.1f} ms "
-          f"({th.iterations} h iterations, heat-balance mismatch {th.heat_balance['relative_mismatch']:.1e})")
-    for part, (x, T) in th.fields.items():
+    print(
+        f"layout {t_layout * 1e3:.1f} ms; 1D thermal {t_thermal * 1e3:.1f} ms "
+        f"({th.iterations} h iterations, heat-balance mismatch {th.heat_balance['relative_mismatch']:.1e})"
+    )
+    for part, (_x, T) in th.fields.items():
         print(f"  T {part:16s} mean {T.mean():7.3f} C  min {T.min():7.3f}  max {T.max():7.3f}")
     for case, (r, t) in runs.items():
         if not r.converged:
             print(f"{case}: NOT CONVERGED at {r.failed_step}: {r.message} (residual {r.residual_N:.3g} N)")
             return 1
-        print(f"{case}: {t * 1e3:.1f} ms (best of 5); Newton iterations: reference {r.reference_iterations}, "
-              f"thermal {sum(r.thermal_iterations)} in {len(r.thermal_iterations)} increments, "
-              f"load steps {list(r.iterations)}, total {r.total_iterations}")
-        print(f"  preload nut1 {r.preload_N['nut1']['before']:.1f} -> {r.preload_N['nut1']['after']:.1f} N, "
-              f"nut2 {r.preload_N['nut2']['before']:.1f} -> {r.preload_N['nut2']['after']:.1f} N; misfit {r.misfit_um:.3f} um")
+        print(
+            f"{case}: {t * 1e3:.1f} ms (best of 5); Newton iterations: reference {r.reference_iterations}, "
+            f"thermal {sum(r.thermal_iterations)} in {len(r.thermal_iterations)} increments, "
+            f"load steps {list(r.iterations)}, total {r.total_iterations}"
+        )
+        print(
+            f"  preload nut1 {r.preload_N['nut1']['before']:.1f} -> {r.preload_N['nut1']['after']:.1f} N, "
+            f"nut2 {r.preload_N['nut2']['before']:.1f} -> {r.preload_N['nut2']['after']:.1f} N; "
+            f"misfit {r.misfit_um:.3f} um"
+        )
         print("  force_N  displacement_um  secant_N_per_um  tangent_N_per_um  Q_nut1 min..max N  Q_nut2 min..max N")
         for k, row in enumerate(r.stiffness_rows()):
             q1, q2 = r.ball_normal_load_N["nut1"][k], r.ball_normal_load_N["nut2"][k]
-            print(f"  {row['force_N']:7.0f}  {row['displacement_um']:15.4f}  {row['secant_N_per_um']:15.1f}  "
-                  f"{row['tangent_N_per_um']:16.1f}  {q1.min():7.2f}..{q1.max():7.2f}  {q2.min():7.2f}..{q2.max():7.2f}")
+            print(
+                f"  {row['force_N']:7.0f}  {row['displacement_um']:15.4f}  {row['secant_N_per_um']:15.1f}  "
+                f"{row['tangent_N_per_um']:16.1f}  {q1.min():7.2f}..{q1.max():7.2f}  {q2.min():7.2f}..{q2.max():7.2f}"
+            )
     t_total = t_thermal + runs["thermal"][1]
-    print(f"full thermal curve (1D thermal + beam): {t_total * 1e3:.1f} ms  [{'OK' if t_total < 1.0 else 'SLOW'}: target < 1 s]")
+    print(
+        f"full thermal curve (1D thermal + beam): {t_total * 1e3:.1f} ms  "
+        f"[{'OK' if t_total < 1.0 else 'SLOW'}: target < 1 s]"
+    )
     return 0
 
 

@@ -41,18 +41,24 @@ def main(argv):
     t0 = time.perf_counter()
     d = diagnose(s, camp, effect_ids=EFFECT_IDS, heldout=heldout, backend=backend)
     wall = time.perf_counter() - t0
-    print(f"campaign: {len(camp.tests)} tests, {len(camp.temperatures)} temperatures, {len(camp.displacement)} load steps")
+    print(
+        f"campaign: {len(camp.tests)} tests, {len(camp.temperatures)} temperatures, {len(camp.displacement)} load steps"
+    )
     print(f"hidden effect: {eid} {params}")
     print(f"synth: {t_synth:.2f} s")
-    print(f"diagnose, {backend} backend (10 effects, selection{', leave-one-test-out' if heldout else ''}): "
-          f"{wall:.1f} s wall (target < 300 s)")
+    print(
+        f"diagnose, {backend} backend (10 effects, selection{', leave-one-test-out' if heldout else ''}): "
+        f"{wall:.1f} s wall (target < 300 s)"
+    )
     for k, v in d.timings_s.items():
         print(f"  {k:<16} {v:.2f}" if isinstance(v, float) else f"  {k:<16} {v}")
     print(f"verdict: {d.verdict} {d.best}")
     print(f"{'effect':<20}{'delta_BIC':>12}{'rms':>14}{'held-out rms':>16}")
     for r in d.ranking:
-        print(f"{r.effect:<20}{r.delta_bic:12.1f}{r.rms_before:7.2f}->{r.rms_after:5.2f}"
-              f"{r.heldout_rms_before:9.2f}->{r.heldout_rms_after:5.2f}")
+        print(
+            f"{r.effect:<20}{r.delta_bic:12.1f}{r.rms_before:7.2f}->{r.rms_after:5.2f}"
+            f"{r.heldout_rms_before:9.2f}->{r.heldout_rms_after:5.2f}"
+        )
     if backend == "3d" and d.best_fit:
         # the operator grid's interpolation against a direct 3D solve at the fitted state
         import numpy as np
@@ -62,8 +68,10 @@ def main(argv):
         interp = PipelineForwardModel(s, camp, thermal="3d", interpolate=True)
         direct = PipelineForwardModel(s, camp, thermal="3d", mesh=interp.mesh, interpolate=False)
         pi, pd = interp.predict(d.best_fit), direct.predict(d.best_fit)
-        print(f"interpolated vs direct at {d.best_fit}: max |dT| {np.max(np.abs(pi.T_C - pd.T_C)):.2e} K, "
-              f"max |du| {np.max(np.abs(pi.displacement_um - pd.displacement_um)):.2e} um")
+        print(
+            f"interpolated vs direct at {d.best_fit}: max |dT| {np.max(np.abs(pi.T_C - pd.T_C)):.2e} K, "
+            f"max |du| {np.max(np.abs(pi.displacement_um - pd.displacement_um)):.2e} um"
+        )
     return 0 if wall < 300 else 1
 
 

@@ -48,7 +48,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--fine", nargs=2, type=float, default=(3.6, 1.4), metavar=("SIZE", "NUT_SIZE"))
     args = ap.parse_args(argv)
-    print(f"{'spec':<16}{'size':>6}{'nut':>6}{'nodes':>10}{'tets':>10}{'s':>8}{'q_min':>8}{'q_1%':>8}   worst volume error")
+    print(
+        f"{'spec':<16}{'size':>6}{'nut':>6}{'nodes':>10}{'tets':>10}{'s':>8}{'q_min':>8}{'q_1%':>8}   "
+        "worst volume error"
+    )
     for f in sorted((ROOT / "examples").glob("*.toml")):
         s = spec.load(f)
         row(s, s.mesh.size_mm, s.mesh.nut_size_mm)

@@ -94,8 +94,14 @@ def main(argv=None) -> int:
     t_field, c_field, res = best_of(3, lambda: cuts.reduce(T))
     t_total, c_total, _ = best_of(3, lambda: reduce_field(points, tets, T, part, ("screw",), nodes))
     print(f"cut polygons: {cuts.n_cuts:,} ({cuts.n_cuts / xs.size:.0f} per plane)")
-    print(f"vectorised  reduce_field: {t_total:.3f} s wall, {c_total:.3f} s CPU (best of 3; first call {t_first:.3f} s wall)")
-    print(f"  cut geometry {t_cut:.3f} s wall / {c_cut:.3f} s CPU, field statistics {t_field:.3f} s wall / {c_field:.3f} s CPU")
+    print(
+        f"vectorised  reduce_field: {t_total:.3f} s wall, {c_total:.3f} s CPU (best of 3; first call "
+        f"{t_first:.3f} s wall)"
+    )
+    print(
+        f"  cut geometry {t_cut:.3f} s wall / {c_cut:.3f} s CPU, field statistics {t_field:.3f} s "
+        f"wall / {c_field:.3f} s CPU"
+    )
 
     sub = np.sort(rng.choice(xs.size, min(args.loop_planes, xs.size), replace=False))
     t0, c0 = time.perf_counter(), time.process_time()
@@ -113,12 +119,23 @@ def main(argv=None) -> int:
         reduce_field(points, tets[hit], T, part[hit], ("screw",), {"screw": xs[[i]]})
     t_mask = (time.perf_counter() - t0) * xs.size / sub.size
     c_mask = (time.process_time() - c0) * xs.size / sub.size
-    print(f"plain loop over planes:   {t_loop:.1f} s wall, {c_loop:.1f} s CPU (measured on {sub.size} planes, scaled to {xs.size})")
-    print(f"speed-up: {t_loop / t_total:.0f}x wall, {c_loop / c_total:.0f}x CPU   (max |mean difference| on the common planes {diff:.1e} K)")
-    print(f"loop over planes, extents precomputed, mask per plane: {t_mask:.1f} s wall, {c_mask:.1f} s CPU -> "
-          f"speed-up {t_mask / t_total:.1f}x wall, {c_mask / c_total:.1f}x CPU")
+    print(
+        f"plain loop over planes:   {t_loop:.1f} s wall, {c_loop:.1f} s CPU (measured on {sub.size} "
+        f"planes, scaled to {xs.size})"
+    )
+    print(
+        f"speed-up: {t_loop / t_total:.0f}x wall, {c_loop / c_total:.0f}x CPU   (max |mean "
+        f"difference| on the common planes {diff:.1e} K)"
+    )
+    print(
+        f"loop over planes, extents precomputed, mask per plane: {t_mask:.1f} s wall, {c_mask:.1f} s CPU -> "
+        f"speed-up {t_mask / t_total:.1f}x wall, {c_mask / c_total:.1f}x CPU"
+    )
     area_err = np.abs(res.area_m2 / (np.pi * R_M**2) - 1).max()
-    print(f"section area vs pi R^2: max relative deviation {area_err:.1e}; T_mean {res.T_mean_C.min():.3f}..{res.T_mean_C.max():.3f} C")
+    print(
+        f"section area vs pi R^2: max relative deviation {area_err:.1e}; T_mean "
+        f"{res.T_mean_C.min():.3f}..{res.T_mean_C.max():.3f} C"
+    )
     print(f"peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     return 0
 

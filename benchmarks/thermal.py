@@ -56,7 +56,9 @@ def ngsolve_solve(mesh, prob, facet_h, rtol):
     ngm.AddPoints(np.ascontiguousarray(mesh.points_m))
     for i, name in enumerate(mesh.part_names):
         ngm.SetMaterial(i + 1, name)
-        ngm.AddElements(dim=3, index=i + 1, data=np.ascontiguousarray(mesh.tets[mesh.tet_part == i], dtype=np.int32), base=0)
+        ngm.AddElements(
+            dim=3, index=i + 1, data=np.ascontiguousarray(mesh.tets[mesh.tet_part == i], dtype=np.int32), base=0
+        )
     for k, face in enumerate(prob.faces):
         ngm.Add(FaceDescriptor(bc=k + 1, surfnr=k + 1))
         ngm.SetBCName(k, face.role)
@@ -104,8 +106,10 @@ def run(spec, label, size_mm=None, nut_size_mm=None):
         f"   one linear solve, h frozen: assembly {t_asm:.2f} s, solve {t_sol:.2f} s "
         f"({stats.iterations} CG iterations, residual {stats.residual:.1e})"
     )
-    print(f"   heat balance mismatch   {res.heat_balance['relative_mismatch']:.2e}  "
-          f"(in {res.heat_balance['total_in_W']:.3f} W), T_max {res.T_C.max():.3f} C")
+    print(
+        f"   heat balance mismatch   {res.heat_balance['relative_mismatch']:.2e}  "
+        f"(in {res.heat_balance['total_in_W']:.3f} W), T_max {res.T_C.max():.3f} C"
+    )
     print(f"   peak memory so far      {peak_rss_GB():8.2f} GB")
     try:
         import ngsolve  # noqa: F401
@@ -129,8 +133,12 @@ def main(argv=None):
     spec = specmod.load(ROOT / "examples" / "reference_bench.toml")
     run(spec, f"default mesh (size {spec.mesh.size_mm} mm, nut {spec.mesh.nut_size_mm} mm)")
     if not args.skip_fine:
-        run(spec, f"fine mesh (size {args.fine_size_mm} mm, nut {args.fine_nut_size_mm} mm)",
-            args.fine_size_mm, args.fine_nut_size_mm)
+        run(
+            spec,
+            f"fine mesh (size {args.fine_size_mm} mm, nut {args.fine_nut_size_mm} mm)",
+            args.fine_size_mm,
+            args.fine_nut_size_mm,
+        )
     return 0
 
 

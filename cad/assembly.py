@@ -11,8 +11,9 @@ from pathlib import Path
 
 import cadquery as cq
 
-from . import geometry as geo
 from ballscrew.errors import SolveError
+
+from . import geometry as geo
 
 log = logging.getLogger(__name__)
 

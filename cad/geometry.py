@@ -112,7 +112,9 @@ def nut_profile(spec, nut: str) -> list[tuple[float, float]]:
             f"{spec.screw.outer_diameter_mm} (the radial gap of DESIGN 3.1)"
         )
     if not ro > rb:
-        raise GeometryError(f"{nut}.outer_diameter_mm: got {n.outer_diameter_mm}; must exceed bore {n.bore_diameter_mm}")
+        raise GeometryError(
+            f"{nut}.outer_diameter_mm: got {n.outer_diameter_mm}; must exceed bore {n.bore_diameter_mm}"
+        )
     xs, xe = n.x_start_mm, n.x_end_mm
     if not (spec.seat_fixed_end_mm <= xs and xe <= spec.seat_floating_start_mm):
         raise GeometryError(
@@ -124,7 +126,9 @@ def nut_profile(spec, nut: str) -> list[tuple[float, float]]:
         return bore + [(xe, ro), (xs, ro)]
     rf, lf = 0.5 * n.flange_diameter_mm, n.flange_length_mm
     if not rf > ro:
-        raise GeometryError(f"{nut}.flange_diameter_mm: got {n.flange_diameter_mm}; must exceed outer {n.outer_diameter_mm}")
+        raise GeometryError(
+            f"{nut}.flange_diameter_mm: got {n.flange_diameter_mm}; must exceed outer {n.outer_diameter_mm}"
+        )
     if not lf < n.length_mm:
         raise GeometryError(f"{nut}.flange_length_mm: got {lf}; must be below {nut}.length_mm={n.length_mm}")
     if n.flange_at == "start":
@@ -140,9 +144,13 @@ def spacer_profile(spec) -> list[tuple[float, float]]:
     if not x1 > x0:
         raise GeometryError(f"spacer: nut1 ends at {x0} and nut2 starts at {x1}; a spacer needs a gap between them")
     if not ri > screw_outer_radius(spec):
-        raise GeometryError(f"spacer.bore_diameter_mm: got {s.bore_diameter_mm}; must clear the screw {spec.screw.outer_diameter_mm}")
+        raise GeometryError(
+            f"spacer.bore_diameter_mm: got {s.bore_diameter_mm}; must clear the screw {spec.screw.outer_diameter_mm}"
+        )
     if not ro > ri:
-        raise GeometryError(f"spacer.outer_diameter_mm: got {s.outer_diameter_mm}; must exceed bore {s.bore_diameter_mm}")
+        raise GeometryError(
+            f"spacer.outer_diameter_mm: got {s.outer_diameter_mm}; must exceed bore {s.bore_diameter_mm}"
+        )
     return [(x0, ri), (x1, ri), (x1, ro), (x0, ro)]
 
 
@@ -160,7 +168,9 @@ def bearing_profile(spec, which: str) -> list[tuple[float, float]]:
     if h.length_mm > L:
         raise GeometryError(f"bearing_{which}.length_mm: got {h.length_mm}; must not exceed screw.length_mm={L}")
     if not ro > rj:
-        raise GeometryError(f"bearing_{which}.outer_diameter_mm: got {h.outer_diameter_mm}; must exceed the seat {2 * rj}")
+        raise GeometryError(
+            f"bearing_{which}.outer_diameter_mm: got {h.outer_diameter_mm}; must exceed the seat {2 * rj}"
+        )
     x0, x1 = (0.0, h.length_mm) if which == "fixed" else (L - h.length_mm, L)
     return [(x0, rj), (x1, rj), (x1, ro), (x0, ro)]
 
@@ -214,5 +224,8 @@ def screw_groove(spec) -> Groove:
     margin = max(spec.screw.lead_mm, rg)
     x0, x1 = spec.seat_fixed_end_mm + margin, spec.seat_floating_start_mm - margin
     if not x1 > x0:
-        raise GeometryError(f"screw.length_mm: the crest [{spec.seat_fixed_end_mm}, {spec.seat_floating_start_mm}] is too short for a groove")
+        raise GeometryError(
+            f"screw.length_mm: the crest [{spec.seat_fixed_end_mm}, {spec.seat_floating_start_mm}] is "
+            "too short for a groove"
+        )
     return Groove(rc, rg, spec.screw.lead_mm, x0, x1)

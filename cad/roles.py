@@ -95,14 +95,24 @@ class RoleRules:
             if (
                 (pair & {"nut1", "nut2"} and "table" in pair and th.nut_table_conductance_W_per_m2K is not None)
                 or (pair & {"nut1", "nut2"} and "spacer" in pair and th.spacer_nut_conductance_W_per_m2K is not None)
-                or ("screw" in pair and pair & {"bearing_fixed", "bearing_floating"} and th.bearing_screw_conductance_W_per_m2K is not None)
+                or (
+                    "screw" in pair
+                    and pair & {"bearing_fixed", "bearing_floating"}
+                    and th.bearing_screw_conductance_W_per_m2K is not None
+                )
             ):
                 cond.append((a, b))
         self.conductance_pairs = tuple(cond)
         self.nut_screw = tuple(
             (f"{n}_bore", f"screw_under_{n}", 0.5 * self.nuts[n].bore_diameter_mm / self.R) for n in self.nuts
         )
-        roles = [f"{p}_air" for p in self.parts] + ["nut1_bore", "nut2_bore", "screw_under_nut1", "screw_under_nut2", "screw_band"]
+        roles = [f"{p}_air" for p in self.parts] + [
+            "nut1_bore",
+            "nut2_bore",
+            "screw_under_nut1",
+            "screw_under_nut2",
+            "screw_band",
+        ]
         if "table" in self.parts:
             roles.append("table_top")
         for a, b in self.touching_pairs():
@@ -144,7 +154,12 @@ class RoleRules:
             nut = self.nuts[part]
             if _near(face.radius, 0.5 * nut.bore_diameter_mm) and _within(face, nut.x_start_mm, nut.x_end_mm):
                 return (f"{part}_bore",)
-        if part == "table" and face.kind == "plane" and _near(face.z_min, self.spec.table.top_z_mm) and _near(face.z_max, self.spec.table.top_z_mm):
+        if (
+            part == "table"
+            and face.kind == "plane"
+            and _near(face.z_min, self.spec.table.top_z_mm)
+            and _near(face.z_max, self.spec.table.top_z_mm)
+        ):
             return ("table_top", "table_air")
         return (f"{part}_air",)
 

@@ -18,9 +18,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ballscrew.errors import InputError
+
 from .forms import _TRI_MASS, triangle_areas
 from .tetmesh import Interface, TetMesh
-from ballscrew.errors import InputError
 
 
 def inner_facets(mesh: TetMesh, interface: Interface) -> np.ndarray:

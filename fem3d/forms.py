@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+
 from ballscrew.errors import InputError
 
 # Mass matrix of a linear triangle divided by its area (exact integral of lambda_i lambda_j).
@@ -119,7 +120,9 @@ def volume_load(points_m: np.ndarray, tets: np.ndarray, q_W_per_m3: np.ndarray |
     return np.bincount(tets.ravel(), weights=np.repeat(w, 4), minlength=points_m.shape[0])
 
 
-def surface_integral(points_m: np.ndarray, tris: np.ndarray, values: np.ndarray, weight: np.ndarray | float = 1.0) -> float:
+def surface_integral(
+    points_m: np.ndarray, tris: np.ndarray, values: np.ndarray, weight: np.ndarray | float = 1.0
+) -> float:
     """int_S w u dS of a P1 nodal field ``values`` (N,), w constant per triangle; exact for P1."""
     w = triangle_areas(points_m, tris) * np.broadcast_to(weight, (tris.shape[0],))
     return float(np.sum(w * values[tris].mean(axis=1)))

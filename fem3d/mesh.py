@@ -20,7 +20,7 @@ import gmsh
 import numpy as np
 
 from . import mesh_gmsh as g
-from .mesh_gmsh import MeshInputError, MeshingError
+from .mesh_gmsh import MeshingError, MeshInputError
 from .mesh_io import write_msh
 from .tetmesh import TetMesh
 
@@ -126,7 +126,18 @@ def mesh_coaxial(inner_radius_m: float, outer_radius_m: float, length_m: float, 
         vout = g.revolve_profile([(0.0, a), (L, a), (L, b), (0.0, b)])
         gmsh.model.occ.synchronize()
         owner = {vin: "inner", vout: "outer"}
-        roles = {k: [] for k in ("inner_surface", "outer_bore", "outer_side", "inner_end0", "inner_end1", "outer_end0", "outer_end1")}
+        roles = {
+            k: []
+            for k in (
+                "inner_surface",
+                "outer_bore",
+                "outer_side",
+                "inner_end0",
+                "inner_end1",
+                "outer_end0",
+                "outer_end1",
+            )
+        }
         for s in g.describe_surfaces():
             part = owner[s.volumes[0]]
             if s.kind == "xplane":

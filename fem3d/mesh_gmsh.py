@@ -230,7 +230,9 @@ def extract(part_volumes: dict[str, list[int]], role_surfaces: dict[str, list[in
         facets[role] = np.concatenate(blocks) if blocks else np.empty((0, 3), dtype=np.int64)
     empty_roles = [r for r, f in facets.items() if len(f) == 0]
     if empty_parts or empty_roles:
-        raise MeshingError(f"mesh is missing parts without tetrahedra {empty_parts} and face roles without facets {empty_roles}")
+        raise MeshingError(
+            f"mesh is missing parts without tetrahedra {empty_parts} and face roles without facets {empty_roles}"
+        )
 
     tets = lookup[np.concatenate(tet_blocks)]
     tet_part = np.concatenate(part_blocks)

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .tetmesh import TetMesh
 from ballscrew.errors import InputError
+
+from .tetmesh import TetMesh
 
 log = logging.getLogger(__name__)
 
@@ -23,7 +24,7 @@ log = logging.getLogger(__name__)
 def _role_atoms(mesh: TetMesh):
     """Facets grouped by the set of roles they carry: list of (roles tuple, facets (K, 3))."""
     keys, owners = [], []
-    for k, (role, f) in enumerate(mesh.facets.items()):
+    for k, (_role, f) in enumerate(mesh.facets.items()):
         keys.append(np.sort(f, axis=1))
         owners.append(np.full(len(f), k))
     if not keys:
@@ -201,7 +202,11 @@ def _read_meshio(path):
         if name.startswith("gmsh:"):  # meshio's bookkeeping (gmsh:bounding_entities), not a group
             continue
         want, nper = ("tetra", 4) if dims[name] == 3 else ("triangle", 3)
-        arr = [m.cells[k].data[idx] for k, idx in enumerate(blocks) if idx is not None and len(idx) and m.cells[k].type == want]
+        arr = [
+            m.cells[k].data[idx]
+            for k, idx in enumerate(blocks)
+            if idx is not None and len(idx) and m.cells[k].type == want
+        ]
         arr = np.concatenate(arr).astype(np.int64) if arr else np.empty((0, nper), dtype=np.int64)
         if dims[name] == 3:
             parts.append(name)

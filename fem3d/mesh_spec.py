@@ -162,9 +162,15 @@ def _set_nut_periodicity(rules: RoleRules, roles, faces) -> None:
     for bore_role, screw_role, scale in rules.nut_screw:
         for b in roles[bore_role]:
             fb = faces[b]
-            match = [s for s in roles[screw_role] if abs(faces[s].x_min - fb.x_min) < 1e-4 and abs(faces[s].x_max - fb.x_max) < 1e-4]
+            match = [
+                s
+                for s in roles[screw_role]
+                if abs(faces[s].x_min - fb.x_min) < 1e-4 and abs(faces[s].x_max - fb.x_max) < 1e-4
+            ]
             if len(match) != 1:
-                raise MeshingError(f"{bore_role}: face over x [{fb.x_min}, {fb.x_max}] has {len(match)} screw faces below it")
+                raise MeshingError(
+                    f"{bore_role}: face over x [{fb.x_min}, {fb.x_max}] has {len(match)} screw faces below it"
+                )
             g.set_periodic_radial(b, match[0], scale)
 
 
@@ -240,6 +246,11 @@ def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = No
     mesh = TetMesh(points, tets, raw.tet_part, raw.part_names, facets, tuple(nut_ifaces + cond_ifaces))
     log.info(
         "mesh_spec %s: %d nodes, %d tets (geometry %.2f s, gmsh %.2f s, total %.2f s)",
-        spec.name, mesh.n_nodes, mesh.n_tets, t1 - t0, t2 - t1, time.perf_counter() - t0,
+        spec.name,
+        mesh.n_nodes,
+        mesh.n_tets,
+        t1 - t0,
+        t2 - t1,
+        time.perf_counter() - t0,
     )
     return mesh

@@ -112,7 +112,10 @@ class FrictionHeat:
     """
 
     total_W: float
-    nut_raceways: tuple[tuple[str, str, float], ...] = (("nut1_raceway", "nut1_bore", 0.5), ("nut2_raceway", "nut2_bore", 0.5))
+    nut_raceways: tuple[tuple[str, str, float], ...] = (
+        ("nut1_raceway", "nut1_bore", 0.5),
+        ("nut2_raceway", "nut2_bore", 0.5),
+    )
     screw_name: str = "screw_band"
     screw_role: str = "screw_band"
 
@@ -216,7 +219,9 @@ class ThermalProblem:
         if self.table_heat_role is not None:
             add(Source("table_heat", self.table_heat_W, role=self.table_heat_role))
         if self.bearing_roles is not None:
-            present = [(n, r) for n, r in zip(("bearing_fixed", "bearing_floating"), self.bearing_roles) if r is not None]
+            present = [
+                (n, r) for n, r in zip(("bearing_fixed", "bearing_floating"), self.bearing_roles) if r is not None
+            ]
             for name, role in present:
                 add(Source(name, self.bearing_heat_W / len(present), role=role))
         return tuple(out.values())
@@ -285,7 +290,9 @@ def problem_from_spec(spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, obje
     ThermalProblem
     """
     conductivity = {p: spec.material_of(p).thermal_conductivity_W_per_mK for p in mesh.part_names}
-    faces = tuple(_face_for_part(spec, role[: -len("_air")], role) for role in sorted(mesh.facets) if role.endswith("_air"))
+    faces = tuple(
+        _face_for_part(spec, role[: -len("_air")], role) for role in sorted(mesh.facets) if role.endswith("_air")
+    )
     if not faces:
         raise ThermalProblemError("mesh: no '{part}_air' face role; allowed: a mesh with convective faces")
     contacts = tuple(_contact_for(spec, i.outer_role, i.inner_role) for i in mesh.interfaces)
@@ -310,7 +317,9 @@ def problem_from_spec(spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, obje
         # heat of the bearing enters at its seat: the housing side of the pair if it exists
         role = _first_role(mesh, f"{name}__screw", f"screw__{name}")
         if role is None and power > 0:
-            raise ThermalProblemError(f"operation.{name.replace('bearing', 'bearing_heat')}_W: {power}; allowed: 0 without a {name} part")
+            raise ThermalProblemError(
+                f"operation.{name.replace('bearing', 'bearing_heat')}_W: {power}; allowed: 0 without a {name} part"
+            )
         if role is not None:
             fixed.append(Source(name, power, role=role))
         bearing_roles.append(role)

@@ -112,7 +112,9 @@ def load_npz(path) -> TetMesh:
         roles = [str(r) for r in z["roles"]]
         facets = {r: z[f"facets_{i}"] for i, r in enumerate(roles)}
         interfaces = tuple(
-            Interface(str(z[f"itf_{i}_roles"][0]), str(z[f"itf_{i}_roles"][1]), z[f"itf_{i}_outer"], z[f"itf_{i}_inner"])
+            Interface(
+                str(z[f"itf_{i}_roles"][0]), str(z[f"itf_{i}_roles"][1]), z[f"itf_{i}_outer"], z[f"itf_{i}_inner"]
+            )
             for i in range(int(z["n_interfaces"]))
         )
         return TetMesh(

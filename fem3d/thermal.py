@@ -123,7 +123,9 @@ class _Operator:
         if s.role is not None:
             if s.role not in self.mesh.facets:
                 if s.power_W > 0:
-                    raise ThermalProblemError(f"source {s.name!r}: role {s.role!r} not in mesh; roles: {sorted(self.mesh.facets)}")
+                    raise ThermalProblemError(
+                        f"source {s.name!r}: role {s.role!r} not in mesh; roles: {sorted(self.mesh.facets)}"
+                    )
                 return None
             tris = self.mesh.facets[s.role]
             return forms.surface_load(pts, tris, 1.0 / forms.triangle_areas(pts, tris).sum())
@@ -162,7 +164,9 @@ class _Operator:
                 h = float(conv.h_for_role(prob.spec, face.group, face.diameter_m, T_mean - prob.ambient_offset_K))
             h_conv.append(np.full(tris.shape[0], prob.convection_factor * h))
             h_rad.append(
-                conv.h_radiation_W_per_m2K(face.emissivity, T_tri, prob.air_C) if face.emissivity > 0 else np.zeros(tris.shape[0])
+                conv.h_radiation_W_per_m2K(face.emissivity, T_tri, prob.air_C)
+                if face.emissivity > 0
+                else np.zeros(tris.shape[0])
             )
         return h_conv, h_rad
 
@@ -184,7 +188,8 @@ def _heat_balance(op: _Operator, powers: Mapping[str, float], theta: np.ndarray,
     total_out = float(sum(losses.values()))
     scale = max(abs(total_in), abs(total_out))
     contacts = {
-        f"{iface.outer_role}->{iface.inner_role}": contact_heat_W(op.mesh, iface, h_c, theta) for iface, h_c in op.contacts
+        f"{iface.outer_role}->{iface.inner_role}": contact_heat_W(op.mesh, iface, h_c, theta)
+        for iface, h_c in op.contacts
     }
     return {
         "sources_W": {k: float(v) for k, v in powers.items()},
@@ -293,16 +298,16 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
                 converged = True
                 break
         scale = max(float(np.max(np.abs(theta))), 1e-300)
-        rtol = prob.linear_rtol if change < prob.tolerance_K else max(prob.linear_rtol, min(1e-4, 1e-3 * change / scale))
+        rtol = (
+            prob.linear_rtol if change < prob.tolerance_K else max(prob.linear_rtol, min(1e-4, 1e-3 * change / scale))
+        )
         x = theta if x is None else _anderson(history, x, theta)
         h_conv, h_rad = op.film_coefficients(air + x)
     h_tot = [c + r for c, r in zip(h_conv, h_rad)]
     balance = _heat_balance(op, powers, theta, h_conv, h_rad)
     if not converged:
         log.warning("thermal fixed point not converged after %d iterations (change %.3e K)", n_iter, change)
-    log.info(
-        "thermal solve: %d iterations, CG %s, mismatch %.2e", n_iter, cg_iterations, balance["relative_mismatch"]
-    )
+    log.info("thermal solve: %d iterations, CG %s, mismatch %.2e", n_iter, cg_iterations, balance["relative_mismatch"])
     return ThermalResult(
         T_C=air + theta,
         converged=bool(converged and stats.converged),

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .tetmesh import TetMesh
 from ballscrew.errors import InputError
+
+from .tetmesh import TetMesh
 
 
 def write_temperature_vtu(path, mesh: TetMesh, T_C: np.ndarray) -> None:

@@ -20,6 +20,14 @@ from .planes import PlaneCuts, cut_planes, reduce_field
 from .result import ComponentSections, ReducedTemperatures
 
 __all__ = [
-    "reduce_field", "cut_planes", "PlaneCuts", "ReducedTemperatures", "ComponentSections", "ReductionError",
-    "read_csv", "write_csv", "write_vtu", "CSV_COLUMNS",
+    "reduce_field",
+    "cut_planes",
+    "PlaneCuts",
+    "ReducedTemperatures",
+    "ComponentSections",
+    "ReductionError",
+    "read_csv",
+    "write_csv",
+    "write_vtu",
+    "CSV_COLUMNS",
 ]

@@ -75,14 +75,10 @@ def validate_nodes(nodes_x_m, part_names: tuple[str, ...]) -> dict[str, np.ndarr
     out: dict[str, np.ndarray] = {}
     for name, xs in nodes_x_m.items():
         if name not in part_names:
-            raise ReductionError(
-                f"nodes_x_m names component {name!r}, which is not in part_names {list(part_names)}"
-            )
+            raise ReductionError(f"nodes_x_m names component {name!r}, which is not in part_names {list(part_names)}")
         x = np.asarray(xs)
         if x.ndim != 1 or x.size == 0 or not np.issubdtype(x.dtype, np.number):
-            raise ReductionError(
-                f"nodes_x_m[{name!r}] must be a non-empty 1-D numeric array [m]; got {_describe(x)}"
-            )
+            raise ReductionError(f"nodes_x_m[{name!r}] must be a non-empty 1-D numeric array [m]; got {_describe(x)}")
         x = np.array(x, dtype=np.float64)
         if not np.all(np.isfinite(x)):
             raise ReductionError(f"nodes_x_m[{name!r}] must be finite; got {x[~np.isfinite(x)][:3].tolist()}")

@@ -144,8 +144,12 @@ def write_vtu(res: ReducedTemperatures, path) -> None:
     last = np.r_[~same, True]
     alone = np.flatnonzero(first & last)
     seg = np.flatnonzero(same)  # a line from row i to row i + 1 inside one component
-    cells = np.concatenate([np.column_stack([np.full(seg.size, 2), seg, seg + 1]).ravel(),
-                            np.column_stack([np.ones(alone.size, int), alone]).ravel()])
+    cells = np.concatenate(
+        [
+            np.column_stack([np.full(seg.size, 2), seg, seg + 1]).ravel(),
+            np.column_stack([np.ones(alone.size, int), alone]).ravel(),
+        ]
+    )
     types = np.r_[np.full(seg.size, pv.CellType.LINE), np.full(alone.size, pv.CellType.VERTEX)].astype(np.uint8)
     grid = pv.UnstructuredGrid(cells.astype(np.int64), types, pts)
     for name, values in (

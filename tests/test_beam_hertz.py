@@ -67,7 +67,9 @@ def test_series_contacts_obey_three_halves_power(bench):
     delta = ball.approach_m(Q)
     # same load through both contacts: delta = delta_screw(Q) + delta_nut(Q), Q = K delta^1.5
     for q, d in zip(Q, delta):
-        assert johnson_load_N(ball.screw, d * ball.screw.c_m_per_N23 / (ball.screw.c_m_per_N23 + ball.nut.c_m_per_N23)) == pytest.approx(q, rel=1e-6)
+        assert johnson_load_N(
+            ball.screw, d * ball.screw.c_m_per_N23 / (ball.screw.c_m_per_N23 + ball.nut.c_m_per_N23)
+        ) == pytest.approx(q, rel=1e-6)
     np.testing.assert_allclose(ball.load_N(delta), Q, rtol=1e-12)
     slope = np.diff(np.log(ball.load_N(delta))) / np.diff(np.log(delta))
     np.testing.assert_allclose(slope, 1.5, rtol=1e-12)
@@ -123,7 +125,12 @@ def test_nut_axial_constant_against_ellipsoidal_pressure(bench, nut, delta_ax_m)
     ball = hertz.ball_contact(bench)
     s = math.sin(math.radians(bench.contact.contact_angle_deg)) * math.cos(bench.lead_angle_rad)
     dn = delta_ax_m * s
-    split = brentq(lambda f: johnson_load_N(ball.screw, f * dn) - johnson_load_N(ball.nut, (1 - f) * dn), 1e-3, 1 - 1e-3, xtol=1e-14)
+    split = brentq(
+        lambda f: johnson_load_N(ball.screw, f * dn) - johnson_load_N(ball.nut, (1 - f) * dn),
+        1e-3,
+        1 - 1e-3,
+        xtol=1e-14,
+    )
     Q = johnson_load_N(ball.screw, split * dn)
     F_ax = bench.balls_per_nut(nut) * Q * s
     assert hertz.nut_axial_constant(bench, nut) * delta_ax_m**1.5 == pytest.approx(F_ax, rel=1e-6)

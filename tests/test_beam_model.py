@@ -269,9 +269,11 @@ def test_warmer_nut1_changes_preload(bench, capsys):
     rr = beam.solve(bench, T, lay, radial_factor=1.0)
     dP, dPr = _preload_change_N(r), _preload_change_N(rr)
     with capsys.disabled():
-        print(f"\nnut 1 +1 K: preload change nut1 {dP['nut1']:+.2f} N, nut2 {dP['nut2']:+.2f} N; "
-              f"sensor shift at 0 N {r.displacement_um[0]:+.3f} um; with radial growth "
-              f"{dPr['nut1']:+.2f} N, {dPr['nut2']:+.2f} N, shift {rr.displacement_um[0]:+.3f} um")
+        print(
+            f"\nnut 1 +1 K: preload change nut1 {dP['nut1']:+.2f} N, nut2 {dP['nut2']:+.2f} N; "
+            f"sensor shift at 0 N {r.displacement_um[0]:+.3f} um; with radial growth "
+            f"{dPr['nut1']:+.2f} N, {dPr['nut2']:+.2f} N, shift {rr.displacement_um[0]:+.3f} um"
+        )
     for d in (dP, dPr):
         assert d["nut1"] > 0 and d["nut2"] > 0
         assert d["nut1"] == pytest.approx(d["nut2"], rel=1e-9)
@@ -441,9 +443,11 @@ def test_varying_angle_and_radial_growth_split_the_normal_forces_as_section_6_3(
         dP = _preload_change_N(r)
         split[warm] = Qo - Qw
         with capsys.disabled():
-            print(f"\n{warm} +1 K, radial growth, varying angle: normal force sum {other} - {warm} "
-                  f"{Qo - Qw:+.3f} N ({(Qo - Qw) / Qw * 100:+.4f} %); axial preloads "
-                  f"{dP['nut1']:+.2f} / {dP['nut2']:+.2f} N; reading at 0 N {r.displacement_um[0]:+.3f} um")
+            print(
+                f"\n{warm} +1 K, radial growth, varying angle: normal force sum {other} - {warm} "
+                f"{Qo - Qw:+.3f} N ({(Qo - Qw) / Qw * 100:+.4f} %); axial preloads "
+                f"{dP['nut1']:+.2f} / {dP['nut2']:+.2f} N; reading at 0 N {r.displacement_um[0]:+.3f} um"
+            )
         assert Qo > Qw  # the reference's direction
         assert dP["nut1"] == pytest.approx(dP["nut2"], rel=1e-9)  # equal axial forces at 0 N
     assert split["nut1"] == pytest.approx(split["nut2"], rel=0.05)
@@ -454,7 +458,11 @@ def test_varying_angle_and_radial_growth_split_the_normal_forces_as_section_6_3(
 
 def test_radial_growth_leaves_a_uniform_rise_stress_free(bench, bench_result):
     lay = beam.layout(bench)
-    r = beam.solve(bench.with_value("beam.radial_thermal_growth", True), uniform_T(bench, lay, {c: 5.0 for c in lay.components}), lay)
+    r = beam.solve(
+        bench.with_value("beam.radial_thermal_growth", True),
+        uniform_T(bench, lay, {c: 5.0 for c in lay.components}),
+        lay,
+    )
     for nut in ("nut1", "nut2"):
         assert r.preload_N[nut]["after"] == pytest.approx(r.preload_N[nut]["before"], rel=1e-9)
     np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-7)
@@ -487,8 +495,10 @@ def test_zero_load_shift_sign_follows_the_sensor_side(bench, capsys):
         lay = beam.layout(s)
         shifts[x] = [beam.solve(s, uniform_T(s, lay, {n: 1.0}), lay).displacement_um[0] for n in ("nut1", "nut2")]
     with capsys.disabled():
-        print("\nzero-load reading shift [um] (nut 1 +1 K, nut 2 +1 K) by sensor position:",
-              {k: [round(float(v), 3) for v in vals] for k, vals in shifts.items()})
+        print(
+            "\nzero-load reading shift [um] (nut 1 +1 K, nut 2 +1 K) by sensor position:",
+            {k: [round(float(v), 3) for v in vals] for k, vals in shifts.items()},
+        )
     assert shifts[428.0][0] < 0 and shifts[428.0][1] < 0
     assert shifts[500.0][0] > 0 and shifts[500.0][1] < 0
     # the difference between the two sensor places is nut 1's growth between them, less the
@@ -506,8 +516,10 @@ def test_warmer_screw_lowers_preload(bench):
 # ----------------------------------------------------------------------------- failure and input
 @pytest.mark.parametrize(
     "changes, step",
-    [({"beam.max_newton_iterations": 1}, "reference state"),
-     ({"beam.max_newton_iterations": 3, "loads.force_N": [0.0, -1e6]}, "load step 1")],
+    [
+        ({"beam.max_newton_iterations": 1}, "reference state"),
+        ({"beam.max_newton_iterations": 3, "loads.force_N": [0.0, -1e6]}, "load step 1"),
+    ],
 )
 def test_failed_solve_returns_no_numbers(bench, changes, step):
     s = bench

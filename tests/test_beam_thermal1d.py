@@ -88,7 +88,9 @@ def test_bonded_bars_equal_one_bar():
         Face("side", "b", "lateral", 15.0, perimeter_m=np.full(n, P)),
         Face("tip", "b", "point", 40.0, node=n, area_m2=A),
     ]
-    res = solve_network([a, b], faces, [Link("a", "b", L, bonded=True)], [PointSource("base", "a", 0.0, 5.0)], T_air_C=T_AIR)
+    res = solve_network(
+        [a, b], faces, [Link("a", "b", L, bonded=True)], [PointSource("base", "a", 0.0, 5.0)], T_air_C=T_AIR
+    )
     np.testing.assert_allclose(np.concatenate([res.T_C["a"], res.T_C["b"][1:]]), one.T_C["fin"], rtol=1e-12)
 
 
@@ -97,7 +99,9 @@ def test_temperature_dependent_h_reaches_fixed_point():
     L, n, q, h0, beta = 0.2, 10, 5.0, 10.0, 0.05
     bar = _bar("b", L, n)
     faces = [Face("s", "b", "lateral", lambda Tm: h0 * (1 + beta * (Tm - T_AIR)), perimeter_m=np.full(n, P))]
-    res = solve_network([bar], faces, (), [LineSource("q", "b", 0.0, L, q * L)], T_air_C=T_AIR, tol_K=1e-12, max_iterations=200)
+    res = solve_network(
+        [bar], faces, (), [LineSource("q", "b", 0.0, L, q * L)], T_air_C=T_AIR, tol_K=1e-12, max_iterations=200
+    )
     assert res.converged
     theta = (-1 + math.sqrt(1 + 4 * beta * q / (h0 * P))) / (2 * beta)
     np.testing.assert_allclose(res.T_C["b"] - T_AIR, theta, rtol=1e-9)
@@ -122,8 +126,10 @@ def test_unit_responses_frozen_at_the_fixed_point_reproduce_solve_network():
     two sources give the same field (independent paths: fixed point vs one linear solve)."""
     L, n, h0, beta = 0.2, 40, 10.0, 0.05
     bar = _bar("b", L, n)
-    faces = [Face("s", "b", "lateral", lambda Tm: h0 * (1 + beta * (Tm - T_AIR)), perimeter_m=np.full(n, P)),
-             Face("tip", "b", "point", 25.0, node=n, area_m2=A, emissivity=0.8)]
+    faces = [
+        Face("s", "b", "lateral", lambda Tm: h0 * (1 + beta * (Tm - T_AIR)), perimeter_m=np.full(n, P)),
+        Face("tip", "b", "point", 25.0, node=n, area_m2=A, emissivity=0.8),
+    ]
     h_rad = lambda T: 4 * 5.670374419e-8 * (np.asarray(T) + 273.15) ** 3  # noqa: E731  linearised radiation, eps = 1
     src = [LineSource("q", "b", 0.05, 0.15, 4.0), PointSource("p", "b", 0.0, 1.5)]
     res = solve_network([bar], faces, (), src, T_air_C=T_AIR, h_rad=h_rad, tol_K=1e-10, max_iterations=200)
@@ -140,16 +146,23 @@ def test_unit_responses_on_bonded_bars_equal_one_bar():
     one = _bar("one", L, 2 * n)
     a, b = _bar("a", L / 2, n), _bar("b", L / 2, n, x0=L / 2)
     f1 = [Face("s", "one", "lateral", h, perimeter_m=np.full(2 * n, P))]
-    f2 = [Face("sa", "a", "lateral", h, perimeter_m=np.full(n, P)), Face("sb", "b", "lateral", h, perimeter_m=np.full(n, P))]
+    f2 = [
+        Face("sa", "a", "lateral", h, perimeter_m=np.full(n, P)),
+        Face("sb", "b", "lateral", h, perimeter_m=np.full(n, P)),
+    ]
     u1 = unit_responses(linear_operator([one], f1), [PointSource("base", "one", 0.0, 1.0)])
-    u2 = unit_responses(linear_operator([a, b], f2, [Link("a", "b", L / 2, bonded=True)]), [PointSource("base", "a", 0.0, 1.0)])
+    u2 = unit_responses(
+        linear_operator([a, b], f2, [Link("a", "b", L / 2, bonded=True)]), [PointSource("base", "a", 0.0, 1.0)]
+    )
     T1, T2 = u1.field({"base": 5.0}, T_AIR), u2.field({"base": 5.0}, T_AIR)
     np.testing.assert_allclose(np.concatenate([T2["a"], T2["b"][1:]]), T1["one"], rtol=1e-12)
 
 
 def test_unknown_source_power_raises():
-    u = unit_responses(linear_operator([_bar("b", 0.1, 4)], [Face("s", "b", "lateral", 5.0, perimeter_m=np.full(4, P))]),
-                       [PointSource("p", "b", 0.0, 1.0)])
+    u = unit_responses(
+        linear_operator([_bar("b", 0.1, 4)], [Face("s", "b", "lateral", 5.0, perimeter_m=np.full(4, P))]),
+        [PointSource("p", "b", 0.0, 1.0)],
+    )
     with pytest.raises(beam.BeamInputError, match="sources"):
         u.field({"nope": 1.0}, T_AIR)
 
@@ -169,7 +182,16 @@ def test_bench_heat_balance_and_fields(bench, pad_W):
     assert hb["relative_mismatch"] < 1e-9
     alpha = math.radians(s.contact.contact_angle_deg)
     F_n = 2 * s.preload.force_N / (math.sin(alpha) * math.cos(s.lead_angle_rad))
-    Q_ns = F_n * s.operation.friction_coefficient * s.operation.action_radius_mm * 1e-3 * 2 * math.pi * s.operation.rpm / 60
+    Q_ns = (
+        F_n
+        * s.operation.friction_coefficient
+        * s.operation.action_radius_mm
+        * 1e-3
+        * 2
+        * math.pi
+        * s.operation.rpm
+        / 60
+    )
     assert sum(hb["sources_W"].values()) == pytest.approx(Q_ns + pad_W, rel=1e-12)
     for comp in lay.components:
         x, T = r.fields[comp]
@@ -189,8 +211,11 @@ def test_heat_pad_warms_nut1_above_nut2(bench):
 
 @pytest.mark.parametrize(
     "kw, match",
-    [({"convection_factor": -1.0}, "convection_factor"), ({"heat_partition_nut": 1.5}, "heat_partition_nut"),
-     ({"ambient_offset_K": float("nan")}, "ambient_offset_K")],
+    [
+        ({"convection_factor": -1.0}, "convection_factor"),
+        ({"heat_partition_nut": 1.5}, "heat_partition_nut"),
+        ({"ambient_offset_K": float("nan")}, "ambient_offset_K"),
+    ],
 )
 def test_bad_effect_parameters_raise(bench, kw, match):
     with pytest.raises(beam.BeamInputError, match=match):

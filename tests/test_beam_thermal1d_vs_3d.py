@@ -15,6 +15,7 @@ import pytest
 
 import beam
 from ballscrew import spec
+
 pytest.importorskip("gmsh")
 pytest.importorskip("cadquery")
 
@@ -32,10 +33,9 @@ def bench_mesh():
 
 @pytest.mark.parametrize("pad_W", [0.0, 20.0])
 def test_1d_agrees_with_3d_and_reduce_at_the_nuts(bench_mesh, pad_W, capsys):
+    import reduce
     from fem3d import thermal
     from fem3d.problem import problem_from_spec
-
-    import reduce
 
     base, mesh = bench_mesh
     s = base.with_value("operation.heat_pad_W", pad_W)
@@ -48,6 +48,9 @@ def test_1d_agrees_with_3d_and_reduce_at_the_nuts(bench_mesh, pad_W, capsys):
     for comp in lay.components:
         diffs[comp] = float(np.max(np.abs(one.temperatures[comp] - red.component(comp).T_mean_C)))
     with capsys.disabled():
-        print(f"\nheat pad {pad_W:g} W: largest |T_1D - T_3D| per node: " + ", ".join(f"{c} {d:.3f} K" for c, d in diffs.items()))
+        print(
+            f"\nheat pad {pad_W:g} W: largest |T_1D - T_3D| per node: "
+            + ", ".join(f"{c} {d:.3f} K" for c, d in diffs.items())
+        )
     assert diffs["nut1"] < 0.3 and diffs["nut2"] < 0.3
     assert diffs["screw"] < 0.5

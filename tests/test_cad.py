@@ -32,12 +32,17 @@ def closed_form_volumes_mm3(s):
         else:
             v[name] = pi * (ro**2 - rb**2) * n.length_mm
     if s.spacer:
-        v["spacer"] = pi * ((s.spacer.outer_diameter_mm / 2) ** 2 - (s.spacer.bore_diameter_mm / 2) ** 2) * (
-            s.nut2.x_start_mm - s.nut1.x_end_mm
+        v["spacer"] = (
+            pi
+            * ((s.spacer.outer_diameter_mm / 2) ** 2 - (s.spacer.bore_diameter_mm / 2) ** 2)
+            * (s.nut2.x_start_mm - s.nut1.x_end_mm)
         )
     if s.table:
         t = s.table
-        v["table"] = t.length_mm * t.width_mm * (t.top_z_mm - t.bottom_z_mm) - pi * (s.nut1.outer_diameter_mm / 2) ** 2 * t.length_mm
+        v["table"] = (
+            t.length_mm * t.width_mm * (t.top_z_mm - t.bottom_z_mm)
+            - pi * (s.nut1.outer_diameter_mm / 2) ** 2 * t.length_mm
+        )
     for which in ("fixed", "floating"):
         h = getattr(s, f"bearing_{which}")
         if h:

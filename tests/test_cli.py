@@ -54,8 +54,12 @@ def test_missing_spec_file_exits_2(tmp_path, capsys):
 
 def test_console_script_exit_code(tmp_path):
     bad = write_spec(tmp_path, nut_beyond_screw_end)
-    proc = subprocess.run([sys.executable, "-m", "ballscrew.cli", "cad", str(bad), "--out", str(tmp_path / "x")],
-                          capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(
+        [sys.executable, "-m", "ballscrew.cli", "cad", str(bad), "--out", str(tmp_path / "x")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "nut2.x_start_mm" in proc.stderr
 

@@ -68,7 +68,9 @@ def test_resting_screw_still_cools(s):
 
 
 def test_fixed_h_is_honoured(s):
-    fixed = dataclasses.replace(s, thermal=dataclasses.replace(s.thermal, convection=dataclasses.replace(s.thermal.convection, nuts=12.5)))
+    fixed = dataclasses.replace(
+        s, thermal=dataclasses.replace(s.thermal, convection=dataclasses.replace(s.thermal.convection, nuts=12.5))
+    )
     assert np.all(cv.h_nut_W_per_m2K(fixed, 0.063, [25.0, 40.0]) == 12.5)
 
 

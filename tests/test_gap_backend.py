@@ -47,10 +47,13 @@ def test_operator_grid_spans_the_bounds_through_one(eid):
         operator_grid("table_heat")
 
 
-@pytest.mark.parametrize("eid, factors", [
-    ("contact_conductance", (0.13, 0.7, 3.3)),
-    ("convection", (0.36, 0.8, 2.5)),
-])
+@pytest.mark.parametrize(
+    "eid, factors",
+    [
+        ("contact_conductance", (0.13, 0.7, 3.3)),
+        ("convection", (0.36, 0.8, 2.5)),
+    ],
+)
 def test_interpolated_responses_match_direct_solves_off_grid(bench, setup3d, eid, factors):
     """The spline over the operator grid against a direct 3D solve at factors between grid points,
     near the lower bound where the responses change fastest: far below the measurement noise."""

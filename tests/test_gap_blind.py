@@ -38,7 +38,7 @@ def test_hidden_effect_is_found(bench, tmp_path, effects, seed):
     truth = next(iter(effects)) if effects else "none"
     assert judge(truth, d.verdict, d.best), (d.verdict, d.best, [(r.effect, r.delta_bic) for r in d.ranking[:3]])
     if effects:
-        (eid, params), = effects.items()
+        ((eid, params),) = effects.items()
         row = next(r for r in d.ranking if r.effect == eid)
         for name, value in params.items():
             # recovered within 4 std or 5 % (nuisance scatter and the coarser diagnosis model)
@@ -64,8 +64,25 @@ def test_cli_synth_then_diagnose(tmp_path, capsys):
 
     meas, truth, out = tmp_path / "meas", tmp_path / "truth.json", tmp_path / "report"
     # the reduced model on both sides keeps this CLI round trip fast; the 3D default is in test_gap_backend
-    assert main(["synth", str(SPEC), "--effect", "ambient_offset=1.5", "--seed", "3", "--out", str(meas),
-                 "--truth", str(truth), "--backend", "reduced"]) == 0
+    assert (
+        main(
+            [
+                "synth",
+                str(SPEC),
+                "--effect",
+                "ambient_offset=1.5",
+                "--seed",
+                "3",
+                "--out",
+                str(meas),
+                "--truth",
+                str(truth),
+                "--backend",
+                "reduced",
+            ]
+        )
+        == 0
+    )
     assert json.loads(truth.read_text())["effects"] == {"ambient_offset": {"offset_K": 1.5}}
     for f in meas.iterdir():  # the folder carries no trace of the effect
         assert "ambient_offset" not in f.read_text()
@@ -73,8 +90,16 @@ def test_cli_synth_then_diagnose(tmp_path, capsys):
     rep = json.loads((out / "report.json").read_text())
     assert rep["verdict"] == "effect" and rep["best"] == ["ambient_offset"]
     row = rep["ranking"][0]
-    assert set(row) >= {"effect", "params", "param_std", "delta_bic", "rms_before", "rms_after",
-                        "heldout_rms_before", "heldout_rms_after"}
+    assert set(row) >= {
+        "effect",
+        "params",
+        "param_std",
+        "delta_bic",
+        "rms_before",
+        "rms_after",
+        "heldout_rms_before",
+        "heldout_rms_after",
+    }
     assert row["params"]["offset_K"] == pytest.approx(1.5, abs=0.1)
     assert row["heldout_rms_after"] < 0.4 * row["heldout_rms_before"]
     w = rep["where"]

@@ -6,8 +6,18 @@ import pytest
 
 from ballscrew.gap import effects as fx
 
-DESIGN_IDS = ("heat_partition", "contact_conductance", "convection", "table_heat", "bearing_heat",
-              "ambient_offset", "preload_error", "contact_stiffness", "radial_expansion", "sensor_offset")
+DESIGN_IDS = (
+    "heat_partition",
+    "contact_conductance",
+    "convection",
+    "table_heat",
+    "bearing_heat",
+    "ambient_offset",
+    "preload_error",
+    "contact_stiffness",
+    "radial_expansion",
+    "sensor_offset",
+)
 
 
 def test_ids_are_the_design_interface():

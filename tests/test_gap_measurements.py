@@ -134,7 +134,9 @@ def test_cli_exits_2_on_a_defect(bench, good_folder, tmp_path, capsys):
     folder = _copy(good_folder, tmp_path / "bad")
     _edit(folder / "load_displacement.csv", 3, "std_um", "-1")
     out = tmp_path / "report"
-    rc = main(["diagnose", str(ROOT / "examples" / "reference_bench.toml"), "--measured", str(folder), "--out", str(out)])
+    rc = main(
+        ["diagnose", str(ROOT / "examples" / "reference_bench.toml"), "--measured", str(folder), "--out", str(out)]
+    )
     assert rc == 2
     err = capsys.readouterr().err
     assert "load_displacement.csv, line 3, column 'std_um'" in err

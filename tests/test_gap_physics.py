@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ballscrew import spec as spec_mod
-from beam.hertz import nut_axial_constant
 from ballscrew.gap.bench_thermal import build_responses, station_grid_m
 from ballscrew.gap.double_nut import preload_approach_m, solve_double_nut
 from ballscrew.gap.effects import effect_inputs
 from ballscrew.gap.forward import ForwardModel
 from ballscrew.gap.synth import design_campaign
+from beam.hertz import nut_axial_constant
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -113,8 +112,14 @@ def test_sensor_offset_adds_and_unit_responses_are_reused(bench):
     fm = ForwardModel(bench, c)
     p0 = fm.predict(None)
     solves = fm.n_solves
-    p1 = fm.predict({"sensor_offset": {"offset_um": 1.25}, "table_heat": {"power_W": 3.0},
-                     "heat_partition": {"nut_share": 0.3}, "preload_error": {"factor": 1.1}})
+    p1 = fm.predict(
+        {
+            "sensor_offset": {"offset_um": 1.25},
+            "table_heat": {"power_W": 3.0},
+            "heat_partition": {"nut_share": 0.3},
+            "preload_error": {"factor": 1.1},
+        }
+    )
     assert fm.n_solves == solves  # source-only effects reuse the unit responses
     fm.predict({"convection": {"factor": 1.2}})
     assert fm.n_solves == solves + len(c.tests)
@@ -135,8 +140,8 @@ def test_hotter_nut_pair_raises_preload(bench):
 def test_reduced_model_agrees_with_the_pipeline_stages(bench):
     """Independent implementations: the diagnosis's reduced network and double nut against
     beam.thermal1d + beam.solve at the nominal state.  The isothermal load-displacement curves agree
-    within 8 % (the reduced model is 4-7 % stiffer: rigid nut bodies, the beam's are elastic), the temperature rises within 20 %
-    and the thermal preload changes share their sign."""
+    within 8 % (the reduced model is 4-7 % stiffer: rigid nut bodies, the beam's are elastic), the
+    temperature rises within 20 % and the thermal preload changes share their sign."""
     from ballscrew.gap.pipeline_backend import PipelineForwardModel
     from ballscrew.gap.synth import default_tests
 
@@ -206,15 +211,17 @@ def test_3d_backend_superposition_matches_a_direct_solve(bench):
     rises with the 1D thermal path within 25 % (DESIGN 3.5: 1D is the cross-check of 3D + reduce)."""
     import dataclasses
 
-    from fem3d.problem import problem_from_spec
-    from fem3d.thermal import solve
     from ballscrew.gap.pipeline_backend import PipelineForwardModel
     from ballscrew.gap.synth import default_tests
+    from fem3d.problem import problem_from_spec
+    from fem3d.thermal import solve
 
     c = design_campaign(bench, tests=default_tests(bench)[1:2])
     t = c.tests[0]
     m3 = PipelineForwardModel(bench, c, thermal="3d", size_mm=16.0, nut_size_mm=7.0)
-    eff = __import__("ballscrew.gap.effects", fromlist=["effect_inputs"]).effect_inputs({"table_heat": {"power_W": 3.0}})
+    eff = __import__("ballscrew.gap.effects", fromlist=["effect_inputs"]).effect_inputs(
+        {"table_heat": {"power_W": 3.0}}
+    )
     sup = m3.thermal(t, eff)
     s_t = m3._specs[t.id]
     prob = dataclasses.replace(problem_from_spec(s_t, m3.mesh), table_heat_W=3.0)

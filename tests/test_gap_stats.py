@@ -45,8 +45,12 @@ def test_forward_selection_finds_the_true_terms():
     y = 1.5 * basis["b"] - 0.8 * basis["c"] + rng.normal(0, 0.05, x.size)
 
     def fit_set(ids):
-        return fit_bounded(lambda p: (sum(pi * basis[i] for pi, i in zip(p, ids)) - y) / 0.05,
-                           np.zeros(len(ids)), -5 * np.ones(len(ids)), 5 * np.ones(len(ids)))
+        return fit_bounded(
+            lambda p: (sum(pi * basis[i] for pi, i in zip(p, ids)) - y) / 0.05,
+            np.zeros(len(ids)),
+            -5 * np.ones(len(ids)),
+            5 * np.ones(len(ids)),
+        )
 
     singles = {k: fit_set([k]) for k in basis}
     first = min(singles, key=lambda k: singles[k].bic)

@@ -5,10 +5,10 @@ import pytest
 
 import beam
 from ballscrew import spec as spec_mod
+from ballscrew.pipeline.run import run
 from fem3d.mesh import mesh_cylinder
 from fem3d.problem import Face, Source, ThermalProblem
 from fem3d.thermal import solve
-from ballscrew.pipeline.run import run
 from reduce import reduce_field
 
 T_AIR = 20.0
@@ -20,14 +20,19 @@ def test_band_flux_cylinder_reduced_means():
     R, L, band, q = 0.02, 1.0, (0.45, 0.55), 1000.0
     mesh = mesh_cylinder(R, L, 0.004, band_m=band)
     power = q * mesh.facet_areas_m2("band").sum()
-    prob = ThermalProblem({"cyl": 50.0}, (Face("side", h_W_per_m2K=10.0),), T_AIR,
-                          sources=(Source("band", power, role="band"),))
+    prob = ThermalProblem(
+        {"cyl": 50.0}, (Face("side", h_W_per_m2K=10.0),), T_AIR, sources=(Source("band", power, role="band"),)
+    )
     res = solve(mesh, prob)
     assert res.converged
-    red = reduce_field(mesh.points_m, mesh.tets, res.T_C, mesh.tet_part, mesh.part_names,
-                       {"cyl": np.array([0.0, 0.5, 1.0])})
+    red = reduce_field(
+        mesh.points_m, mesh.tets, res.T_C, mesh.tet_part, mesh.part_names, {"cyl": np.array([0.0, 0.5, 1.0])}
+    )
     mean = red.component("cyl").T_mean_C - T_AIR
-    print(f"band flux: mean rise {mean[1]:.4f} K at mid-band (20.5501), {mean[0]:.4f} / {mean[2]:.4f} K at the ends (4.8784)")
+    print(
+        f"band flux: mean rise {mean[1]:.4f} K at mid-band (20.5501), {mean[0]:.4f} / {mean[2]:.4f} K "
+        "at the ends (4.8784)"
+    )
     assert mean[1] == pytest.approx(20.5501, rel=0.01)
     assert mean[0] == pytest.approx(4.8784, rel=0.01)
     assert mean[2] == pytest.approx(4.8784, rel=0.01)
@@ -60,7 +65,9 @@ def test_1d_fast_path_agrees_with_3d_at_the_nuts(bench):
     print("1D vs 3D, largest difference per component at the nuts [K]:", {k: round(v, 3) for k, v in worst.items()})
     assert max(worst.values()) < 0.3
     # same heat input by construction of both models (eq. 3.5)
-    assert sum(r1.heat_balance["sources_W"].values()) == pytest.approx(sum(res.heat_balance["sources_W"].values()), rel=1e-9)
+    assert sum(r1.heat_balance["sources_W"].values()) == pytest.approx(
+        sum(res.heat_balance["sources_W"].values()), rel=1e-9
+    )
 
 
 def test_thermal_load_changes_preload_as_section_6_3(bench):

@@ -103,7 +103,9 @@ def test_part_volumes_match_cad(which, request):
         r_min = {"screw": (s.screw.bearing_seat_diameter_mm or s.screw.outer_diameter_mm) / 2}.get(part)
         if r_min is None:
             obj = getattr(s, part)
-            r_min = getattr(obj, "bore_diameter_mm", None) or s.screw.bearing_seat_diameter_mm or s.screw.outer_diameter_mm
+            r_min = (
+                getattr(obj, "bore_diameter_mm", None) or s.screw.bearing_seat_diameter_mm or s.screw.outer_diameter_mm
+            )
             r_min = r_min / 2 if part != "table" else s.nut1.outer_diameter_mm / 2
         assert abs(vols[k] / vol_cad[part] - 1) < _deficit_bound(h, r_min), part
     # the screw is convex in every cross-section and all its boundary nodes lie on the CAD surface
@@ -166,7 +168,13 @@ def test_bonded_pairs_share_nodes(ref):
 def test_conductance_pairs_are_split_and_matched(cond):
     s, m = cond
     pairs = {(i.inner_role, i.outer_role) for i in m.interfaces}
-    for a, b in [("nut1", "table"), ("nut1", "spacer"), ("spacer", "nut2"), ("screw", "bearing_fixed"), ("screw", "bearing_floating")]:
+    for a, b in [
+        ("nut1", "table"),
+        ("nut1", "spacer"),
+        ("spacer", "nut2"),
+        ("screw", "bearing_fixed"),
+        ("screw", "bearing_floating"),
+    ]:
         assert (f"{a}__{b}", f"{b}__{a}") in pairs
         i = next(i for i in m.interfaces if i.inner_role == f"{a}__{b}")
         _check_interface(m, i, 1.0)
@@ -240,9 +248,13 @@ def _variant(name):
     if name == "nuts_touching":
         return s.replace(spacer=None, nut2=dataclasses.replace(s.nut2, x_start_mm=s.nut1.x_end_mm))
     if name == "flange_at_end":
-        return s.replace(nut1=dataclasses.replace(s.nut1, flange_at="end"), table=dataclasses.replace(s.table, x_start_mm=420.0))
+        return s.replace(
+            nut1=dataclasses.replace(s.nut1, flange_at="end"), table=dataclasses.replace(s.table, x_start_mm=420.0)
+        )
     if name == "no_journals":
-        return s.replace(screw=dataclasses.replace(s.screw, bearing_seat_diameter_mm=None), bearing_fixed=None, bearing_floating=None)
+        return s.replace(
+            screw=dataclasses.replace(s.screw, bearing_seat_diameter_mm=None), bearing_fixed=None, bearing_floating=None
+        )
     raise KeyError(name)
 
 

@@ -13,16 +13,27 @@ import numpy as np
 import pytest
 
 from ballscrew import spec as spec_mod
-from ballscrew.pipeline import run as prun
 from ballscrew.cli import main
+from ballscrew.pipeline import run as prun
 from ballscrew.pipeline.errors import StageError
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "examples" / "reference_bench.toml"
 OUTPUTS = (
-    "assembly.step", "mesh.msh", "temperature.vtu", "reduced_temperatures.csv", "beam.vtu",
-    "load_displacement.csv", "stiffness.csv", "ball_loads.csv", "heat_balance.json", "summary.json",
-    "temperature_along_axis.png", "load_displacement.png", "ball_loads.png", "temperature_3d.png",
+    "assembly.step",
+    "mesh.msh",
+    "temperature.vtu",
+    "reduced_temperatures.csv",
+    "beam.vtu",
+    "load_displacement.csv",
+    "stiffness.csv",
+    "ball_loads.csv",
+    "heat_balance.json",
+    "summary.json",
+    "temperature_along_axis.png",
+    "load_displacement.png",
+    "ball_loads.png",
+    "temperature_3d.png",
 )
 
 
@@ -67,8 +78,17 @@ def test_pngs_are_real_plots(first_run):
 def test_summary_keys_and_conservation(first_run):
     root, res, _ = first_run
     s = json.loads((root / "out" / "summary.json").read_text())
-    for key in ("heat_input_W", "T_max_C", "T_mean_C", "preload_N", "stiffness", "timings_s", "versions",
-                "temperature_differences_K", "beam_model"):
+    for key in (
+        "heat_input_W",
+        "T_max_C",
+        "T_mean_C",
+        "preload_N",
+        "stiffness",
+        "timings_s",
+        "versions",
+        "temperature_differences_K",
+        "beam_model",
+    ):
         assert key in s
     assert s["beam_model"] == {"bodies": "elastic", "radial_thermal_growth": False, "contact_angle_model": "fixed"}
     assert set(s["T_max_C"]) == set(res.mesh.part_names)
@@ -169,8 +189,14 @@ def test_sigint_to_the_command_keeps_previous(tmp_path):
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     env = dict(os.environ, CI="1", TMPDIR=str(scratch))
-    proc = subprocess.Popen([sys.executable, "-m", "ballscrew.cli", "run", str(REF), "--out", str(out), "--no-cache"],
-                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ballscrew.cli", "run", str(REF), "--out", str(out), "--no-cache"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     while not list(scratch.glob("ballscrew-run-*/mesh.npz")):  # the mesh is written before the thermal solve
         assert proc.poll() is None, "the run ended before the interrupt"
@@ -198,8 +224,22 @@ def test_render_command_with_options(first_run, tmp_path, clip):
     root, res, _ = first_run
     png = tmp_path / f"view_{clip}.png"
     lo, hi = float(res.T_C.min()), float(res.T_C.max())
-    code = main(["render", str(root / "out"), "--clip", clip, "--clim", f"{lo:.3f}", f"{(lo + hi) / 2:.3f}",
-                 "--size", "800", "500", "--output", str(png)])
+    code = main(
+        [
+            "render",
+            str(root / "out"),
+            "--clip",
+            clip,
+            "--clim",
+            f"{lo:.3f}",
+            f"{(lo + hi) / 2:.3f}",
+            "--size",
+            "800",
+            "500",
+            "--output",
+            str(png),
+        ]
+    )
     assert code == 0
     img = np.asarray(Image.open(png).convert("L"), dtype=float)
     assert img.shape == (500, 800) and img.std() > 10

@@ -48,6 +48,7 @@ def volume_and_moments(points, tets, T):
 
 # ---- one tetrahedron -------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("x0", [0.0, 1e-3, 0.25, 0.5, 0.9, 1 - 1e-6])
 def test_single_tet_closed_form(x0):
     """Corner tetrahedron cut at x0: a right triangle with legs s = 1 - x0.  T = 2 + 3x - 4y + z:
@@ -93,6 +94,7 @@ def test_general_tet_area_integrates_to_volume():
 
 
 # ---- structured and jittered boxes -----------------------------------------------------------
+
 
 def test_box_planes_along_faces():
     """Planes on the grid levels lie along faces of the Kuhn mesh (inside and at both ends): the
@@ -185,6 +187,7 @@ def test_cut_count_grows_with_cut_tets_not_planes_times_tets():
 
 # ---- components, errors, inputs --------------------------------------------------------------
 
+
 def _two_boxes():
     points, tets = box_mesh(6, 2, 2, size=(0.3, 0.04, 0.04))
     cx = points[tets, 0].mean(1)
@@ -239,8 +242,14 @@ def test_inputs_unchanged():
 )
 def test_bad_input_names_field_and_value(change, words):
     points, tets, part, names = _two_boxes()
-    args = dict(points_m=points, tets=tets, T_C=np.ones(len(points)), tet_part=part, part_names=names,
-                nodes_x_m={"nut1": [0.05]})
+    args = dict(
+        points_m=points,
+        tets=tets,
+        T_C=np.ones(len(points)),
+        tet_part=part,
+        part_names=names,
+        nodes_x_m={"nut1": [0.05]},
+    )
     if isinstance(change.get("T_C"), str):
         change = {"T_C": np.r_[np.ones(len(points) - 1), np.nan]}
     if isinstance(change.get("tet_part"), str):

@@ -43,7 +43,7 @@ def mesh_cylinders(h: float, pieces=((0.0, L, R),), bore: float | None = None):
         gmsh.model.add("cyl")
         vols = [(3, gmsh.model.occ.addCylinder(x0, 0, 0, x1 - x0, 0, 0, r)) for x0, x1, r in pieces]
         if bore is not None:
-            (x0, x1, _), = pieces
+            ((x0, x1, _),) = pieces
             gmsh.model.occ.cut(vols, [(3, gmsh.model.occ.addCylinder(x0, 0, 0, x1 - x0, 0, 0, bore))])
         elif len(vols) > 1:
             gmsh.model.occ.fragment(vols[:1], vols[1:])

@@ -18,8 +18,14 @@ def reduced():
     points = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]]) * 0.01
     tets = np.array([[0, 1, 2, 3], [1, 2, 3, 4]])
     T = np.array([20.0, 21.5, 19.25, 22.0, 30.0])
-    return reduce_field(points, tets, T, np.array([0, 1]), ("screw", "nut1"),
-                        {"screw": np.array([0.0, 0.0031, 0.006]), "nut1": np.array([0.005])})
+    return reduce_field(
+        points,
+        tets,
+        T,
+        np.array([0, 1]),
+        ("screw", "nut1"),
+        {"screw": np.array([0.0, 0.0031, 0.006]), "nut1": np.array([0.005])},
+    )
 
 
 def test_csv_columns_and_round_trip(reduced, tmp_path):

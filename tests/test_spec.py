@@ -1,6 +1,7 @@
 """Spec loading: the examples load, and each kind of bad spec raises an error naming the field."""
 
 import copy
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -107,7 +108,9 @@ def test_nuts_overlapping():
 
 
 def test_bore_not_larger_than_screw():
-    with pytest.raises(SpecError, match=r"nut1\.bore_diameter_mm: got 39.0; must be larger than screw\.outer_diameter_mm"):
+    with pytest.raises(
+        SpecError, match=r"nut1\.bore_diameter_mm: got 39.0; must be larger than screw\.outer_diameter_mm"
+    ):
         load_modified("nut1.bore_diameter_mm", 39.0)
 
 
@@ -131,6 +134,6 @@ def test_with_value_returns_validated_copy():
 
 def test_spec_is_frozen():
     s = spec.load(REF)
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         s.preload = None
     assert s.with_preload(3000.0).preload.force_N == 3000.0

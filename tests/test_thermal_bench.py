@@ -62,7 +62,8 @@ def test_friction_heat_of_preload_state(bench):
 
 def test_friction_torque_curve_interpolated(bench):
     op = dataclasses.replace(
-        bench.operation, friction_torque=specmod.model.FrictionTorqueCurve(rpm=(0.0, 100.0, 200.0), torque_Nm=(0.2, 0.6, 1.0))
+        bench.operation,
+        friction_torque=specmod.model.FrictionTorqueCurve(rpm=(0.0, 100.0, 200.0), torque_Nm=(0.2, 0.6, 1.0)),
     )
     Q, _ = sources.friction_heat_W(bench.replace(operation=op))
     assert Q == pytest.approx(0.8 * 2 * math.pi * 150.0 / 60.0, rel=1e-12)
@@ -109,7 +110,9 @@ def test_effects_one_replace_away_match_superposition(bench, mesh, linear):
     agree with the unit responses of the unchanged problem."""
     prob, _, ur = linear
     Q = prob.friction.total_W
-    changed = dataclasses.replace(prob, table_heat_W=2.0, bearing_heat_W=3.0, heat_partition_nut=0.7, ambient_offset_K=1.5)
+    changed = dataclasses.replace(
+        prob, table_heat_W=2.0, bearing_heat_W=3.0, heat_partition_nut=0.7, ambient_offset_K=1.5
+    )
     res = solve(mesh, changed)
     powers = dict(ur.powers_W, table_heat=2.0, bearing_fixed=1.5, bearing_floating=1.5)
     powers.update(nut1_raceway=0.35 * Q, nut2_raceway=0.35 * Q, screw_band=0.3 * Q)

@@ -72,7 +72,9 @@ def finite_cylinder_series(r, x, R=0.05, L=0.2, k=20.0, h_side=100.0, h_0=50.0, 
         c = (alpha * int0 - beta * int2) / norm
         e = np.exp(-l * L)
         # x = 0: k psi' - h_0 psi = h_0 c;  x = L: -k psi' - h_L psi = h_L c
-        C, D = np.linalg.solve([[-k * l - h_0, (k * l - h_0) * e], [(k * l - h_L) * e, -k * l - h_L]], [h_0 * c, h_L * c])
+        C, D = np.linalg.solve(
+            [[-k * l - h_0, (k * l - h_0) * e], [(k * l - h_L) * e, -k * l - h_L]], [h_0 * c, h_L * c]
+        )
         total = total + special.j0(l * r) * (C * np.exp(-l * x) + D * np.exp(-l * (L - x)))
     return total
 
@@ -92,7 +94,9 @@ def test_solid_cylinder_generation_and_convection():
     R, L, k, h, q = 0.02, 0.1, 50.0, 100.0, 1e6
     mesh = mesh_cylinder(R, L, 0.003)
     power = q * mesh.tet_volumes_m3().sum()
-    prob = ThermalProblem({"cyl": k}, (Face("side", h_W_per_m2K=h),), T_AIR, sources=(Source("gen", power, part="cyl"),))
+    prob = ThermalProblem(
+        {"cyl": k}, (Face("side", h_W_per_m2K=h),), T_AIR, sources=(Source("gen", power, part="cyl"),)
+    )
     res = solve(mesh, prob)
     assert res.converged and res.residual < 10 * prob.linear_rtol
     r = radius(mesh)
@@ -126,7 +130,9 @@ def test_band_flux_on_cylinder():
     mesh = mesh_cylinder(R, L, 0.004, band_m=band)
     q = 1000.0
     power = q * mesh.facet_areas_m2("band").sum()
-    prob = ThermalProblem({"cyl": 50.0}, (Face("side", h_W_per_m2K=10.0),), T_AIR, sources=(Source("band", power, role="band"),))
+    prob = ThermalProblem(
+        {"cyl": 50.0}, (Face("side", h_W_per_m2K=10.0),), T_AIR, sources=(Source("band", power, role="band"),)
+    )
     res = solve(mesh, prob)
     assert res.converged
     side = mesh.facets["side"]
@@ -170,9 +176,9 @@ def test_fixed_point_of_radiation_and_free_convection(radiation, free_convection
     """Solid cylinder, uniform generation, adiabatic ends, losing heat by radiation
     eps sigma (T_s^4 - T_a^4) (reference eq. 3.3, not linearised here) and/or Morgan free convection
     h(T_s) (T_s - T_a) (eq. 3.15): T_s solves P/A = loss(T_s), the interior is T_s + q(R^2 - r^2)/(4k)."""
-    from ballscrew import spec as specmod
     from pathlib import Path
 
+    from ballscrew import spec as specmod
     from ballscrew.physics import convection
 
     bench = specmod.load(Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml")

@@ -11,8 +11,9 @@ Public API
   ``ballscrew blindtest``: the 1D bar network of
   :func:`beam.thermal1d.part_network` with h frozen, as unit responses of
   :func:`beam.network1d.unit_responses`, and the rigid-body double nut of :mod:`gap.double_nut`
-  with the Hertz constants of :mod:`beam.hertz`) and :class:`gap.pipeline_backend.PipelineForwardModel` (beam.thermal1d or
-  fem3d + reduce, then beam.solve; ``"3d"`` is the default of ``ballscrew diagnose`` and ``synth``).
+  with the Hertz constants of :mod:`beam.hertz`) and
+  :class:`gap.pipeline_backend.PipelineForwardModel` (beam.thermal1d or fem3d + reduce, then
+  beam.solve; ``"3d"`` is the default of ``ballscrew diagnose`` and ``synth``).
 - :func:`gap.diagnose.diagnose` (spec, campaign) -> :class:`~gap.diagnose.Diagnosis`;
   :func:`gap.report.write_report` writes report.md, report.json and the plots.
 - :func:`gap.synth.synthesize` and :func:`gap.blindtest.run_blindtest` for the blind check.
@@ -24,5 +25,14 @@ from .effects import CATALOGUE, EFFECT_IDS, EffectError
 from .errors import MeasurementError
 from .measurements import Campaign, load_campaign, write_campaign
 
-__all__ = ["diagnose", "Diagnosis", "CATALOGUE", "EFFECT_IDS", "EffectError", "MeasurementError", "Campaign",
-           "load_campaign", "write_campaign"]
+__all__ = [
+    "diagnose",
+    "Diagnosis",
+    "CATALOGUE",
+    "EFFECT_IDS",
+    "EffectError",
+    "MeasurementError",
+    "Campaign",
+    "load_campaign",
+    "write_campaign",
+]

@@ -16,10 +16,10 @@ import math
 
 import numpy as np
 
+from ballscrew.errors import InputError
+from ballscrew.physics import convection as cv
 from beam.network1d import LineSource, UnitResponses, linear_operator, unit_responses
 from beam.thermal1d import part_network
-from ballscrew.physics import convection as cv
-from ballscrew.errors import InputError
 
 NOMINAL_RISE_K = 3.0  # surface rise at which free convection and radiation are linearised
 
@@ -43,7 +43,9 @@ def station_grid_m(spec, dx_m: float) -> np.ndarray:
     return np.concatenate(seg + [pts[-1:]])
 
 
-def build_responses(spec, dx_m: float, conductance_factor: float = 1.0, convection_factor: float = 1.0) -> UnitResponses:
+def build_responses(
+    spec, dx_m: float, conductance_factor: float = 1.0, convection_factor: float = 1.0
+) -> UnitResponses:
     """Unit responses of the reduced thermal model of ``spec`` at its operating point.
 
     Parameters
@@ -63,9 +65,18 @@ def build_responses(spec, dx_m: float, conductance_factor: float = 1.0, convecti
         rise per watt of each named source at every unknown; ``field(powers, T_air)`` gives the
         nodal temperatures per part.
     """
-    net = part_network(spec, station_grid_m(spec, dx_m), nut_screw_conductance_factor=conductance_factor,
-                       convection_factor=convection_factor)
+    net = part_network(
+        spec,
+        station_grid_m(spec, dx_m),
+        nut_screw_conductance_factor=conductance_factor,
+        convection_factor=convection_factor,
+    )
     T_air = spec.operation.ambient_C
-    lin = linear_operator(list(net.bars.values()), net.faces, net.links, state_C=T_air + NOMINAL_RISE_K,
-                          h_rad=lambda T: cv.h_radiation_W_per_m2K(1.0, T, T_air))
+    lin = linear_operator(
+        list(net.bars.values()),
+        net.faces,
+        net.links,
+        state_C=T_air + NOMINAL_RISE_K,
+        h_rad=lambda T: cv.h_radiation_W_per_m2K(1.0, T, T_air),
+    )
     return unit_responses(lin, [LineSource(name, *place, 1.0) for name, place in net.places.items()])

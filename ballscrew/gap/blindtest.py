@@ -16,12 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew.errors import InputError
+
 from . import effects as fx
 from .diagnose import diagnose
 from .measurements import load_campaign
 from .pipeline_backend import BACKENDS
 from .synth import synthesize, write_synth
-from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -81,7 +82,8 @@ class BlindResult:
 
     def confusion(self) -> tuple[list[str], list[str], np.ndarray]:
         rows = [e for e in fx.EFFECT_IDS if any(t.truth == e for t in self.trials)] + (
-            [NONE] if self.null_trials else [])
+            [NONE] if self.null_trials else []
+        )
         cols = list(fx.EFFECT_IDS) + [NONE, "unexplained"]
         M = np.zeros((len(rows), len(cols)), dtype=int)
         for t in self.trials:
@@ -100,8 +102,10 @@ class BlindResult:
         for r, line in zip(rows, M):
             out.append(f"{r:<{w}}" + " ".join(f"{v:>6d}" for v in line))
         n_ind = sum(t.verdict == "indistinguishable" for t in self.trials)
-        out.append(f"(true effect in rows, diagnosis in columns; {n_ind} answers were indistinguishable sets, "
-                   "counted under the true member when it is in the set)")
+        out.append(
+            f"(true effect in rows, diagnosis in columns; {n_ind} answers were indistinguishable sets, "
+            "counted under the true member when it is in the set)"
+        )
         return "\n".join(out)
 
 
@@ -121,8 +125,16 @@ def draw(rng: np.random.Generator, effect: str) -> float:
     return float(rng.uniform(lo, hi))
 
 
-def run_blindtest(spec, trials_per_effect: int = 3, null_trials: int = 6, seed: int = 0, effect_ids=None,
-                  diagnose_kw: dict | None = None, progress=None, backend: str = "reduced") -> BlindResult:
+def run_blindtest(
+    spec,
+    trials_per_effect: int = 3,
+    null_trials: int = 6,
+    seed: int = 0,
+    effect_ids=None,
+    diagnose_kw: dict | None = None,
+    progress=None,
+    backend: str = "reduced",
+) -> BlindResult:
     """Run the blind check; ``progress(trial)`` is called after every trial (the CLI prints).
 
     ``backend`` ("reduced", "1d", "3d") is the kind of model of both the synthetic truth (on its
@@ -164,8 +176,16 @@ def run_blindtest(spec, trials_per_effect: int = 3, null_trials: int = 6, seed: 
                 if d.best and truth in d.best:
                     row = next(r for r in d.ranking if r.effect == truth) if d.verdict == "indistinguishable" else top
                 shrink = 1.0 - row.heldout_rms_after / row.heldout_rms_before
-            trial = Trial(truth, value, d.verdict, tuple(d.best), judge(truth, d.verdict, d.best), shrink,
-                          time.perf_counter() - t0, trial_seed)
+            trial = Trial(
+                truth,
+                value,
+                d.verdict,
+                tuple(d.best),
+                judge(truth, d.verdict, d.best),
+                shrink,
+                time.perf_counter() - t0,
+                trial_seed,
+            )
             result.trials.append(trial)
             if progress is not None:
                 progress(trial)

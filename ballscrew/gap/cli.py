@@ -13,6 +13,7 @@ import logging
 import sys
 import tomllib
 from pathlib import Path
+
 from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -56,8 +57,10 @@ def cmd_diagnose(args) -> int:
         write_report(tmp, d, camp, s.name, plots=not args.no_plots)
     top = d.ranking[0]
     print(f"verdict: {d.verdict}" + (f" ({', '.join(d.best)})" if d.best else ""))
-    print(f"best effect {top.effect}: delta BIC {top.delta_bic:.1f}, rms {top.rms_before:.2f} -> {top.rms_after:.2f}, "
-          f"held-out {top.heldout_rms_before:.2f} -> {top.heldout_rms_after:.2f}")
+    print(
+        f"best effect {top.effect}: delta BIC {top.delta_bic:.1f}, rms {top.rms_before:.2f} -> {top.rms_after:.2f}, "
+        f"held-out {top.heldout_rms_before:.2f} -> {top.heldout_rms_after:.2f}"
+    )
     if d.verification:
         v = d.verification
         print(f"on the {v['backend']} pipeline: rms {v['rms_before']:.2f} -> {v['rms_after']:.2f} with {v['params']}")
@@ -80,14 +83,24 @@ def cmd_synth(args) -> int:
     perturb = _perturbations(args.perturb)
     for path, value in perturb.items():
         s.with_value(path, value)  # validate early: SpecError names the field
-    r = synthesize(s, effects or None, seed=args.seed, perturb=perturb, noise_K=args.noise_K, noise_um=args.noise_um,
-                   jitter=not args.no_jitter, backend=args.backend)
+    r = synthesize(
+        s,
+        effects or None,
+        seed=args.seed,
+        perturb=perturb,
+        noise_K=args.noise_K,
+        noise_um=args.noise_um,
+        jitter=not args.no_jitter,
+        backend=args.backend,
+    )
     with atomic_output_dir(args.out) as tmp:
         write_synth(tmp, r)
     if args.truth:
         Path(args.truth).write_text(json.dumps(r.truth, indent=2), encoding="utf-8")
-    print(f"wrote {args.out}: {len(r.campaign.tests)} tests, {len(r.campaign.temperatures)} temperatures, "
-          f"{len(r.campaign.displacement)} load steps")
+    print(
+        f"wrote {args.out}: {len(r.campaign.tests)} tests, {len(r.campaign.temperatures)} temperatures, "
+        f"{len(r.campaign.displacement)} load steps"
+    )
     return 0
 
 
@@ -100,22 +113,38 @@ def cmd_blindtest(args) -> int:
     ids = tuple(args.effects.split(",")) if args.effects else None
 
     def progress(t):
-        print(f"  {t.truth:<20} value {'' if t.value is None else f'{t.value:8.3f}':>8}  -> {t.verdict:<17} "
-              f"{','.join(t.best):<40} {'right' if t.right else 'WRONG':<6} shrink "
-              f"{'' if t.shrink is None else f'{100 * t.shrink:5.0f} %'} ({t.seconds:.1f} s)", flush=True)
+        print(
+            f"  {t.truth:<20} value {'' if t.value is None else f'{t.value:8.3f}':>8}  -> {t.verdict:<17} "
+            f"{','.join(t.best):<40} {'right' if t.right else 'WRONG':<6} shrink "
+            f"{'' if t.shrink is None else f'{100 * t.shrink:5.0f} %'} ({t.seconds:.1f} s)",
+            flush=True,
+        )
 
-    res = run_blindtest(s, args.trials, args.null, args.seed, ids, {"dx_mm": args.dx_mm}, progress,
-                        backend=args.backend)
+    res = run_blindtest(
+        s, args.trials, args.null, args.seed, ids, {"dx_mm": args.dx_mm}, progress, backend=args.backend
+    )
     print(res.table())
     print(f"top-1 accuracy: {100 * res.top1_accuracy:.0f} % of {len(res.effect_trials)} trials with an effect")
     print(f"false alarms on null trials: {res.false_alarms} of {len(res.null_trials)}")
     print(f"median held-out shrink of the residual RMS: {100 * res.median_shrink:.0f} %")
     print(f"seed {args.seed}, {args.trials} trials per effect, {args.null} null trials, {args.backend} backend")
     if args.json:
-        Path(args.json).write_text(json.dumps({
-            "seed": args.seed, "backend": args.backend, "top1_accuracy": res.top1_accuracy, "false_alarms": res.false_alarms,
-            "null_trials": len(res.null_trials), "median_heldout_shrink": res.median_shrink,
-            "trials": [t.__dict__ for t in res.trials]}, indent=2, default=list), encoding="utf-8")
+        Path(args.json).write_text(
+            json.dumps(
+                {
+                    "seed": args.seed,
+                    "backend": args.backend,
+                    "top1_accuracy": res.top1_accuracy,
+                    "false_alarms": res.false_alarms,
+                    "null_trials": len(res.null_trials),
+                    "median_heldout_shrink": res.median_shrink,
+                    "trials": [t.__dict__ for t in res.trials],
+                },
+                indent=2,
+                default=list,
+            ),
+            encoding="utf-8",
+        )
     return 0
 
 
@@ -126,61 +155,86 @@ def add_subcommands(sub) -> None:
     """
     fmt = argparse.ArgumentDefaultsHelpFormatter
     backends = ("reduced", "1d", "3d")
-    d = sub.add_parser("diagnose", help="diagnose the sim-to-real gap against a measurement folder", formatter_class=fmt)
+    d = sub.add_parser(
+        "diagnose", help="diagnose the sim-to-real gap against a measurement folder", formatter_class=fmt
+    )
     d.add_argument("spec", help="spec file (TOML)")
     d.add_argument("--measured", required=True, help="measurement folder (DESIGN 4.1); a path, required")
     d.add_argument("--out", required=True, help="report folder, replaced atomically; a path, required")
-    d.add_argument("--dx-mm", type=float, default=10.0,
-                   help="largest thermal cell of the reduced diagnosis model [mm]")
-    d.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; "
-                   "None: all ten)")
-    d.add_argument("--no-heldout", action="store_true",
-                   help="skip the leave-one-test-out check (flag, no unit)")
-    d.add_argument("--backend", choices=backends, default="3d",
-                   help="forward model (no unit): the project's 3D thermal + reduce + beam stages (coarse mesh "
-                        "14/6 mm, operator grid; about 2 min for 4 tests and 10 effects), its 1D thermal fast "
-                        "path + beam, or the reduced thermal-elastic network (seconds)")
-    d.add_argument("--verify", choices=("1d", "3d"),
-                   help="refit the diagnosed effect on the project's 1D or 3D thermal + beam stages "
-                        "(no unit; None: no refit)")
-    d.add_argument("--no-plots", action="store_true", help="write report.md and report.json without the "
-                   "residual plots (flag, no unit)")
+    d.add_argument("--dx-mm", type=float, default=10.0, help="largest thermal cell of the reduced diagnosis model [mm]")
+    d.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)")
+    d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check (flag, no unit)")
+    d.add_argument(
+        "--backend",
+        choices=backends,
+        default="3d",
+        help="forward model (no unit): the project's 3D thermal + reduce + beam stages (coarse mesh "
+        "14/6 mm, operator grid; about 2 min for 4 tests and 10 effects), its 1D thermal fast "
+        "path + beam, or the reduced thermal-elastic network (seconds)",
+    )
+    d.add_argument(
+        "--verify",
+        choices=("1d", "3d"),
+        help="refit the diagnosed effect on the project's 1D or 3D thermal + beam stages (no unit; None: no refit)",
+    )
+    d.add_argument(
+        "--no-plots",
+        action="store_true",
+        help="write report.md and report.json without the residual plots (flag, no unit)",
+    )
     d.set_defaults(func=cmd_diagnose)
 
     s = sub.add_parser("synth", help="write a synthetic measurement campaign with hidden effects", formatter_class=fmt)
     s.add_argument("spec", help="spec file (TOML)")
-    s.add_argument("--effect", action="append", metavar="ID=VALUE",
-                   help="an effect switched on, VALUE in its parameter's unit: W, K, um, or a factor or share "
-                        "with no unit (e.g. table_heat=5 is 5 W; repeatable; None: no effect)")
-    s.add_argument("--perturb", action="append", metavar="FIELD=VALUE",
-                   help="change a spec field of the truth, VALUE in the unit its name ends with, e.g. [mm] for "
-                        "nut1.length_mm (repeatable; None: no change)")
+    s.add_argument(
+        "--effect",
+        action="append",
+        metavar="ID=VALUE",
+        help="an effect switched on, VALUE in its parameter's unit: W, K, um, or a factor or share "
+        "with no unit (e.g. table_heat=5 is 5 W; repeatable; None: no effect)",
+    )
+    s.add_argument(
+        "--perturb",
+        action="append",
+        metavar="FIELD=VALUE",
+        help="change a spec field of the truth, VALUE in the unit its name ends with, e.g. [mm] for "
+        "nut1.length_mm (repeatable; None: no change)",
+    )
     s.add_argument("--seed", type=int, default=0, help="seed of the noise and nuisance draws (integer, no unit)")
     s.add_argument("--out", required=True, help="measurement folder to write; a path, required")
     s.add_argument("--truth", help="file recording the hidden truth (JSON path; None: not written)")
-    s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K",
-                   help="std of the temperature noise [K]")
-    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um",
-                   help="std of the displacement noise [um]")
-    s.add_argument("--no-jitter", action="store_true",
-                   help="keep the nuisance parameters at their nominal values (flag, no unit)")
-    s.add_argument("--backend", choices=backends, default="3d",
-                   help="truth model (no unit): the project's 3D or 1D stages at half the diagnosis's mesh and "
-                        "element sizes, or the reduced network on 2 mm cells")
+    s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K", help="std of the temperature noise [K]")
+    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um", help="std of the displacement noise [um]")
+    s.add_argument(
+        "--no-jitter", action="store_true", help="keep the nuisance parameters at their nominal values (flag, no unit)"
+    )
+    s.add_argument(
+        "--backend",
+        choices=backends,
+        default="3d",
+        help="truth model (no unit): the project's 3D or 1D stages at half the diagnosis's mesh and "
+        "element sizes, or the reduced network on 2 mm cells",
+    )
     s.set_defaults(func=cmd_synth)
 
-    b = sub.add_parser("blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt)
+    b = sub.add_parser(
+        "blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt
+    )
     b.add_argument("--spec", default=str(DEFAULT_SPEC), help="spec the trials run on (TOML path)")
     b.add_argument("--trials", type=int, default=3, help="trials per effect (count)")
     b.add_argument("--null", type=int, default=6, help="null trials, no effect hidden (count)")
-    b.add_argument("--seed", type=int, default=0, help="seed of the draws of effects, magnitudes and noise "
-                   "(integer, no unit)")
+    b.add_argument(
+        "--seed", type=int, default=0, help="seed of the draws of effects, magnitudes and noise (integer, no unit)"
+    )
     b.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)")
-    b.add_argument("--dx-mm", type=float, default=10.0,
-                   help="largest thermal cell of the reduced diagnosis model [mm]")
-    b.add_argument("--backend", choices=backends, default="reduced",
-                   help="model of the truth (finer) and of the diagnosis (no unit): reduced network, or the "
-                        "project's 1D or 3D thermal + beam stages")
+    b.add_argument("--dx-mm", type=float, default=10.0, help="largest thermal cell of the reduced diagnosis model [mm]")
+    b.add_argument(
+        "--backend",
+        choices=backends,
+        default="reduced",
+        help="model of the truth (finer) and of the diagnosis (no unit): reduced network, or the "
+        "project's 1D or 3D thermal + beam stages",
+    )
     b.add_argument("--json", help="write the trials and figures to this file (JSON path; None: not written)")
     b.set_defaults(func=cmd_blindtest)
 

@@ -139,7 +139,9 @@ class _Problem:
             cols.append((np.concatenate([ph.T_C, ph.displacement_um]) - p) / self.sig)
         return np.column_stack(cols)
 
-    def calibrated(self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray, Jn: np.ndarray | None = None) -> np.ndarray:
+    def calibrated(
+        self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray, Jn: np.ndarray | None = None
+    ) -> np.ndarray:
         """Residuals z[evaluate] after the nuisance calibration learnt on z[train].
 
         nu = argmin |z_train + J_train nu|^2 + |nu|^2 (the nuisances within their tolerances;
@@ -181,9 +183,18 @@ def _rms(z) -> float:
     return float(np.sqrt(np.mean(np.square(z)))) if len(z) else float("nan")
 
 
-def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_ids=fx.EFFECT_IDS,
-             threshold: float = STRONG_EVIDENCE, heldout: bool = True, backend: str = "reduced",
-             mesh=None, scan: int = 13, verify: str | None = None) -> Diagnosis:
+def diagnose(
+    spec,
+    campaign: Campaign,
+    dx_mm: float = DIAGNOSIS_DX_MM,
+    effect_ids=fx.EFFECT_IDS,
+    threshold: float = STRONG_EVIDENCE,
+    heldout: bool = True,
+    backend: str = "reduced",
+    mesh=None,
+    scan: int = 13,
+    verify: str | None = None,
+) -> Diagnosis:
     """Diagnose the gap between ``spec``'s model and ``campaign``.
 
     Parameters
@@ -233,8 +244,9 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
             return Wi((P.predict(_to_effects(ps, x), camp) - y) / sig)
 
         start = [fx.get(eid).off(spec)[p.name] for eid, p in ps] if x0 is None else x0
-        return ps, fit_bounded(resid, start, [p.lower for _, p in ps], [p.upper for _, p in ps],
-                               [p.scale for _, p in ps], scan=scan)
+        return ps, fit_bounded(
+            resid, start, [p.lower for _, p in ps], [p.upper for _, p in ps], [p.scale for _, p in ps], scan=scan
+        )
 
     # ---- every effect alone
     singles: dict[str, tuple] = {}
@@ -278,20 +290,30 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         isT = ho_idx < nT
         ho_sig = P.sig[ho_idx]
         sT, sU = P.sig[:nT], P.sig[nT:]
-        rows.append(EffectRow(
-            effect=eid,
-            params={p.name: float(v) for (_, p), v in zip(ps, f.x)},
-            param_std={p.name: float(s) for (_, p), s in zip(ps, f.std)},
-            delta_bic=float(chi2_0 - f.bic),
-            rms_before=_rms(c0), rms_after=_rms(ce),
-            heldout_rms_before=_rms(ho_before), heldout_rms_after=_rms(ho_after),
-            rms_K_before=_rms(c0[:nT] * sT), rms_K_after=_rms(ce[:nT] * sT),
-            rms_um_before=_rms(c0[nT:] * sU), rms_um_after=_rms(ce[nT:] * sU),
-            rms_raw_before=_rms(z0), rms_raw_after=_rms(ze),
-            heldout_rms_K_before=_rms((ho_before * ho_sig)[isT]), heldout_rms_K_after=_rms((ho_after * ho_sig)[isT]),
-            heldout_rms_um_before=_rms((ho_before * ho_sig)[~isT]), heldout_rms_um_after=_rms((ho_after * ho_sig)[~isT]),
-            chi2=f.chi2, converged=f.converged,
-        ))
+        rows.append(
+            EffectRow(
+                effect=eid,
+                params={p.name: float(v) for (_, p), v in zip(ps, f.x)},
+                param_std={p.name: float(s) for (_, p), s in zip(ps, f.std)},
+                delta_bic=float(chi2_0 - f.bic),
+                rms_before=_rms(c0),
+                rms_after=_rms(ce),
+                heldout_rms_before=_rms(ho_before),
+                heldout_rms_after=_rms(ho_after),
+                rms_K_before=_rms(c0[:nT] * sT),
+                rms_K_after=_rms(ce[:nT] * sT),
+                rms_um_before=_rms(c0[nT:] * sU),
+                rms_um_after=_rms(ce[nT:] * sU),
+                rms_raw_before=_rms(z0),
+                rms_raw_after=_rms(ze),
+                heldout_rms_K_before=_rms((ho_before * ho_sig)[isT]),
+                heldout_rms_K_after=_rms((ho_after * ho_sig)[isT]),
+                heldout_rms_um_before=_rms((ho_before * ho_sig)[~isT]),
+                heldout_rms_um_after=_rms((ho_after * ho_sig)[~isT]),
+                chi2=f.chi2,
+                converged=f.converged,
+            )
+        )
     timings["heldout"] = time.perf_counter() - t1
 
     # ---- which: significance, forward selection, identifiability
@@ -313,11 +335,17 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
             return fit_on(ids, x0=x0, Jn=Jfit[ids[0]])[1]
 
         steps = forward_selection(fit_set, [top], significant, singles[top][1], threshold)
-        for ids, f, gain in steps:
+        for ids, f, _gain in steps:
             ps = _params(ids)
-            selection.append({"effects": ids, "params": _to_effects(ps, f.x),
-                              "param_std": _to_effects(ps, f.std), "delta_bic": float(chi2_0 - f.bic),
-                              "chi2": f.chi2})
+            selection.append(
+                {
+                    "effects": ids,
+                    "params": _to_effects(ps, f.x),
+                    "param_std": _to_effects(ps, f.std),
+                    "delta_bic": float(chi2_0 - f.bic),
+                    "chi2": f.chi2,
+                }
+            )
         final = steps[-1][1]
         chi2_after = final.chi2
         best_fx = _to_effects(_params(steps[-1][0]), final.x)
@@ -344,8 +372,9 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
         elif twins:
             verdict = "indistinguishable"
             best = [top] + [t[0] for t in twins][:2]
-            separating = separating_measurement(fm, campaign, _to_effects(*_pair(singles, top)),
-                                                _to_effects(*_pair(singles, twins[0][0])))
+            separating = separating_measurement(
+                fm, campaign, _to_effects(*_pair(singles, top)), _to_effects(*_pair(singles, twins[0][0]))
+            )
             separating["effects"] = [top, twins[0][0]]
             separating["correlation"] = twins[0][1]
         else:
@@ -372,16 +401,35 @@ def diagnose(spec, campaign: Campaign, dx_mm: float = DIAGNOSIS_DX_MM, effect_id
     timings["total"] = time.perf_counter() - t0
     timings["thermal_solves"] = fm.n_solves
     timings["backend"] = backend
-    noise = {"std_C_median": float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else None,
-             "std_um_median": float(np.median(campaign.displacement.std_um)),
-             "chi2_noise_limit": noise_limit(n)}
+    noise = {
+        "std_C_median": float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else None,
+        "std_um_median": float(np.median(campaign.displacement.std_um)),
+        "chi2_noise_limit": noise_limit(n),
+    }
     ver = None
     if verify is not None and best_fx:
         t1 = time.perf_counter()
         ver = verify_on_pipeline(spec, campaign, best_fx, verify, mesh)
         timings["verification"] = time.perf_counter() - t1
-    return Diagnosis(verdict, best, rows, where, selection, separating, n, chi2_0, chi2_after, noise,
-                     base.T_C, base.displacement_um, bT, bU, best_fx or {}, timings, ver)
+    return Diagnosis(
+        verdict,
+        best,
+        rows,
+        where,
+        selection,
+        separating,
+        n,
+        chi2_0,
+        chi2_after,
+        noise,
+        base.T_C,
+        base.displacement_um,
+        bT,
+        bU,
+        best_fx or {},
+        timings,
+        ver,
+    )
 
 
 def verify_on_pipeline(spec, campaign: Campaign, effects: dict, backend: str = "1d", mesh=None) -> dict:
@@ -405,14 +453,28 @@ def verify_on_pipeline(spec, campaign: Campaign, effects: dict, backend: str = "
 
     z0 = z_of(None)
     x0 = [effects[e][p.name] for e, p in ps]
-    f = fit_bounded(lambda x: z_of(_to_effects(ps, x)), x0, [p.lower for _, p in ps], [p.upper for _, p in ps],
-                    [p.scale for _, p in ps])
+    f = fit_bounded(
+        lambda x: z_of(_to_effects(ps, x)),
+        x0,
+        [p.lower for _, p in ps],
+        [p.upper for _, p in ps],
+        [p.scale for _, p in ps],
+    )
     z1 = f.residual
-    return {"backend": backend, "effects": ids, "params": _to_effects(ps, f.x), "param_std": _to_effects(ps, f.std),
-            "rms_before": _rms(z0), "rms_after": _rms(z1),
-            "rms_K_before": _rms(z0[:nT] * sig[:nT]), "rms_K_after": _rms(z1[:nT] * sig[:nT]),
-            "rms_um_before": _rms(z0[nT:] * sig[nT:]), "rms_um_after": _rms(z1[nT:] * sig[nT:]),
-            "converged": f.converged, "evaluations": f.nfev}
+    return {
+        "backend": backend,
+        "effects": ids,
+        "params": _to_effects(ps, f.x),
+        "param_std": _to_effects(ps, f.std),
+        "rms_before": _rms(z0),
+        "rms_after": _rms(z1),
+        "rms_K_before": _rms(z0[:nT] * sig[:nT]),
+        "rms_K_after": _rms(z1[:nT] * sig[:nT]),
+        "rms_um_before": _rms(z0[nT:] * sig[nT:]),
+        "rms_um_after": _rms(z1[nT:] * sig[nT:]),
+        "converged": f.converged,
+        "evaluations": f.nfev,
+    }
 
 
 def _pair(singles, eid):
@@ -439,13 +501,26 @@ def separating_measurement(fm: ForwardModel, campaign: Campaign, eff_a: dict, ef
             dT = np.abs(Ta - pb[comp][1])
             i = int(np.argmax(dT))
             if dT[i] / sT > best["z"]:
-                best = {"kind": "temperature", "test_id": t.id, "component": comp, "x_mm": float(x[i] * 1e3),
-                        "difference": float(dT[i]), "unit": "K", "z": float(dT[i] / sT)}
+                best = {
+                    "kind": "temperature",
+                    "test_id": t.id,
+                    "component": comp,
+                    "x_mm": float(x[i] * 1e3),
+                    "difference": float(dT[i]),
+                    "unit": "K",
+                    "z": float(dT[i] / sT),
+                }
         ua, _ = fm.structural(t, ea, pa, forces)
         ub, _ = fm.structural(t, eb, pb, forces)
         du = np.abs(ua - ub)
         i = int(np.argmax(du))
         if du[i] / sU > best["z"]:
-            best = {"kind": "displacement", "test_id": t.id, "force_N": float(forces[i]), "difference": float(du[i]),
-                    "unit": "um", "z": float(du[i] / sU)}
+            best = {
+                "kind": "displacement",
+                "test_id": t.id,
+                "force_N": float(forces[i]),
+                "difference": float(du[i]),
+                "unit": "um",
+                "z": float(du[i] / sU),
+            }
     return best

@@ -48,8 +48,16 @@ def preload_approach_m(C_N_per_m15: float, preload_N: float) -> float:
     return (preload_N / C_N_per_m15) ** (2.0 / 3.0)
 
 
-def solve_double_nut(force_N, C1: float, C2: float, interference_m: float, radial1_m: float = 0.0,
-                     radial2_m: float = 0.0, tol_N: float = 1e-7, max_iter: int = 200) -> DoubleNutResult:
+def solve_double_nut(
+    force_N,
+    C1: float,
+    C2: float,
+    interference_m: float,
+    radial1_m: float = 0.0,
+    radial2_m: float = 0.0,
+    tol_N: float = 1e-7,
+    max_iter: int = 200,
+) -> DoubleNutResult:
     """Equilibrium delta_1 for every external force on nut 1 (vectorised bisection).
 
     Parameters

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from ballscrew.errors import InputError
 
 
-
 class EffectError(InputError):
     """An unknown effect id, parameter, or a value outside the physical bounds."""
 
@@ -30,9 +29,7 @@ class Param:
     def check(self, effect: str, value: float) -> float:
         v = float(value)
         if not self.lower <= v <= self.upper:
-            raise EffectError(
-                f"{effect}.{self.name} = {v}: outside the physical bounds [{self.lower}, {self.upper}]"
-            )
+            raise EffectError(f"{effect}.{self.name} = {v}: outside the physical bounds [{self.lower}, {self.upper}]")
         return v
 
 

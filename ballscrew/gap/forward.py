@@ -19,16 +19,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beam.hertz import nut_axial_constant
+from ballscrew.errors import InputError
 from ballscrew.physics import friction as fsrc
 from ballscrew.spec.model import FrictionTorqueCurve
+from beam.hertz import nut_axial_constant
 
 from .bench_thermal import build_responses
 from .double_nut import preload_approach_m, solve_double_nut
 from .effects import EffectInputs, effect_inputs
 from .measurements import Campaign, TestPoint
 from .nuisance import apply_nuisance
-from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -81,8 +81,9 @@ class ForwardModel:
         nuisance deviations (:mod:`gap.nuisance`), used by the synthetic truth.
     """
 
-    def __init__(self, spec, campaign: Campaign, dx_mm: float = 10.0, nuisance: dict | None = None,
-                 cache_size: int = 512):
+    def __init__(
+        self, spec, campaign: Campaign, dx_mm: float = 10.0, nuisance: dict | None = None, cache_size: int = 512
+    ):
         if not dx_mm > 0:
             raise InputError(f"dx_mm = {dx_mm}: must be > 0")
         self.base_spec = spec
@@ -93,7 +94,9 @@ class ForwardModel:
         self._specs = {t.id: self._test_spec(t) for t in campaign.tests}
         # nut axial constants C_i of the exact Hertz contact (beam.hertz), per test (no effect changes them
         # but for the ``contact_stiffness`` factor)
-        self._C = {tid: (nut_axial_constant(s, "nut1"), nut_axial_constant(s, "nut2")) for tid, s in self._specs.items()}
+        self._C = {
+            tid: (nut_axial_constant(s, "nut1"), nut_axial_constant(s, "nut2")) for tid, s in self._specs.items()
+        }
         self._cache: OrderedDict = OrderedDict()
         self._cache_size = cache_size
         self.n_solves = 0
@@ -105,8 +108,11 @@ class ForwardModel:
     def _test_spec(self, t: TestPoint):
         s = self.spec
         op = s.operation
-        s = s.replace(operation=dataclasses.replace(op, rpm=t.rpm, ambient_C=t.ambient_C, heat_pad_W=t.heat_pad_W,
-                                                    reference_temperature_C=self.T_ref_C))
+        s = s.replace(
+            operation=dataclasses.replace(
+                op, rpm=t.rpm, ambient_C=t.ambient_C, heat_pad_W=t.heat_pad_W, reference_temperature_C=self.T_ref_C
+            )
+        )
         if t.nut_position_mm is not None:
             shift = t.nut_position_mm - s.nut1.x_start_mm
             for path, v in (("nut1.x_start_mm", s.nut1.x_start_mm), ("nut2.x_start_mm", s.nut2.x_start_mm)):
@@ -125,14 +131,20 @@ class ForwardModel:
             return 0.0
         c, s = self.campaign, self._specs[t.id]
         if c.friction_rpm is not None:
-            curve = FrictionTorqueCurve(tuple(float(v) for v in c.friction_rpm), tuple(float(v) for v in c.friction_torque_Nm))
+            curve = FrictionTorqueCurve(
+                tuple(float(v) for v in c.friction_rpm), tuple(float(v) for v in c.friction_torque_Nm)
+            )
             s = dataclasses.replace(s, operation=dataclasses.replace(s.operation, friction_torque=curve))
         if eff.preload_factor != 1.0:
-            s = dataclasses.replace(s, preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor))
+            s = dataclasses.replace(
+                s, preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor)
+            )
         try:
             return fsrc.friction_heat_W(s)[0]
         except fsrc.SourceError as exc:
-            raise InputError(f"test {t.id!r} at {t.rpm} rpm: no friction torque ({exc}; or give friction_torque.csv)") from exc
+            raise InputError(
+                f"test {t.id!r} at {t.rpm} rpm: no friction torque ({exc}; or give friction_torque.csv)"
+            ) from exc
 
     # ------------------------------------------------------------------ thermal stage
     def _responses(self, test_id: str, cond: float, conv: float):
@@ -171,8 +183,10 @@ class ForwardModel:
         powers = self.sources_W(t, eff)
         missing = [n for n, P in powers.items() if P != 0.0 and n not in ur.names]
         if missing:
-            raise InputError(f"test {t.id!r}: heat source {missing} has no place in this assembly "
-                             f"(heat_pad_W needs a table); sources here: {list(ur.names)}")
+            raise InputError(
+                f"test {t.id!r}: heat source {missing} has no place in this assembly "
+                f"(heat_pad_W needs a table); sources here: {list(ur.names)}"
+            )
         T = ur.field({n: P for n, P in powers.items() if n in ur.names}, t.ambient_C + eff.ambient_offset_K)
         return {b.name: (b.x_m, T[b.name]) for b in ur.assembly.bars}
 
@@ -227,8 +241,12 @@ class ForwardModel:
         return u * 1e6 + eff.sensor_offset_um, res
 
     # ------------------------------------------------------------------ the chain
-    def predict(self, effects: dict | EffectInputs | None = None, measured_profiles: dict | None = None,
-                campaign: Campaign | None = None) -> Prediction:
+    def predict(
+        self,
+        effects: dict | EffectInputs | None = None,
+        measured_profiles: dict | None = None,
+        campaign: Campaign | None = None,
+    ) -> Prediction:
         """Predict every observation of ``campaign`` (default: the model's own).
 
         ``measured_profiles`` (test id -> Profiles) replaces the computed temperatures of the

@@ -141,7 +141,9 @@ def _read_csv(path: Path, columns: tuple[str, ...]) -> list[tuple[int, dict]]:
     return rows
 
 
-def _number(name: str, lineno: int, column: str, text: str, *, ge: float | None = None, gt: float | None = None) -> float:
+def _number(
+    name: str, lineno: int, column: str, text: str, *, ge: float | None = None, gt: float | None = None
+) -> float:
     try:
         value = float(text)
     except ValueError:
@@ -196,7 +198,9 @@ def _read_tests(folder: Path) -> tuple[TestPoint, ...]:
         if not isinstance(tid, str) or not tid.strip():
             raise MeasurementError(TESTS_FILE, key_line(i, "id"), "id", f"{tid!r}: a non-empty string is required")
         if tid in seen:
-            raise MeasurementError(TESTS_FILE, key_line(i, "id"), "id", f"duplicate test id {tid!r} (first at line {seen[tid]})")
+            raise MeasurementError(
+                TESTS_FILE, key_line(i, "id"), "id", f"duplicate test id {tid!r} (first at line {seen[tid]})"
+            )
         seen[tid] = ln
         if e["kind"] not in KINDS:
             raise MeasurementError(TESTS_FILE, key_line(i, "kind"), "kind", f"{e['kind']!r}; allowed {KINDS}")
@@ -252,13 +256,17 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
     seen: dict[tuple, int] = {}
     for ln, r in rows:
         if r["test_id"] not in ids:
-            raise MeasurementError(DISP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}")
+            raise MeasurementError(
+                DISP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}"
+            )
         f = _number(DISP_FILE, ln, "force_N", r["force_N"])
         u = _number(DISP_FILE, ln, "displacement_um", r["displacement_um"])
         s = _number(DISP_FILE, ln, "std_um", r["std_um"], ge=0.0, gt=0.0)
         key = (r["test_id"], f)
         if key in seen:
-            raise MeasurementError(DISP_FILE, ln, "force_N", f"duplicate row for test {key[0]!r} at {f} N (first at line {seen[key]})")
+            raise MeasurementError(
+                DISP_FILE, ln, "force_N", f"duplicate row for test {key[0]!r} at {f} N (first at line {seen[key]})"
+            )
         seen[key] = ln
         for c, v in zip(DISP_COLUMNS, (r["test_id"], f, u, s)):
             d[c].append(v)
@@ -268,11 +276,15 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
     seen = {}
     for ln, r in rows:
         if r["test_id"] not in ids:
-            raise MeasurementError(TEMP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}")
+            raise MeasurementError(
+                TEMP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}"
+            )
         if not r["sensor"]:
             raise MeasurementError(TEMP_FILE, ln, "sensor", "empty sensor name")
         if r["component"] not in parts:
-            raise MeasurementError(TEMP_FILE, ln, "component", f"{r['component']!r} is not a solid of the spec; allowed {sorted(parts)}")
+            raise MeasurementError(
+                TEMP_FILE, ln, "component", f"{r['component']!r} is not a solid of the spec; allowed {sorted(parts)}"
+            )
         x = _number(TEMP_FILE, ln, "x_mm", r["x_mm"])
         lo, hi = spec.part_range_mm(r["component"])
         if not lo - 1e-9 <= x <= hi + 1e-9:
@@ -281,7 +293,12 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
         s = _number(TEMP_FILE, ln, "std_C", r["std_C"], ge=0.0, gt=0.0)
         key = (r["test_id"], r["sensor"])
         if key in seen:
-            raise MeasurementError(TEMP_FILE, ln, "sensor", f"duplicate row for test {key[0]!r}, sensor {key[1]!r} (first at line {seen[key]})")
+            raise MeasurementError(
+                TEMP_FILE,
+                ln,
+                "sensor",
+                f"duplicate row for test {key[0]!r}, sensor {key[1]!r} (first at line {seen[key]})",
+            )
         seen[key] = ln
         for c, v in zip(TEMP_COLUMNS, (r["test_id"], r["sensor"], r["component"], x, T, s)):
             t[c].append(v)

@@ -8,6 +8,7 @@ Gelman et al., Bayesian Data Analysis, sec. 3.5), so that they cannot pose as an
 from __future__ import annotations
 
 import dataclasses
+
 from ballscrew.errors import InputError
 
 # name: (kind, tolerance) -- handbook scatter of steel data (e.g. VDEh / Incropera Table A.1)

@@ -63,8 +63,9 @@ def operator_grid(effect_id: str, per_side: int = GRID_PER_SIDE) -> np.ndarray:
     """
     p = fx.get(effect_id).params[0]
     if effect_id not in fx.THERMAL_OPERATOR_EFFECTS:
-        raise InputError(f"operator_grid: {effect_id!r} does not change the thermal operator; "
-                         f"allowed {fx.THERMAL_OPERATOR_EFFECTS}")
+        raise InputError(
+            f"operator_grid: {effect_id!r} does not change the thermal operator; allowed {fx.THERMAL_OPERATOR_EFFECTS}"
+        )
     if not (isinstance(per_side, int) and per_side >= 2):
         raise InputError(f"per_side = {per_side!r}: allowed an integer >= 2")
     lo = np.geomspace(p.lower, 1.0, per_side + 1)
@@ -96,9 +97,19 @@ class PipelineForwardModel(ForwardModel):
         grid factors on each side of 1 (:func:`operator_grid`).
     """
 
-    def __init__(self, spec, campaign: Campaign, thermal: str = "1d", nuisance: dict | None = None,
-                 size_mm: float = 14.0, nut_size_mm: float = 6.0, mesh=None, cache_size: int = 64,
-                 interpolate: bool = False, grid_per_side: int = GRID_PER_SIDE):
+    def __init__(
+        self,
+        spec,
+        campaign: Campaign,
+        thermal: str = "1d",
+        nuisance: dict | None = None,
+        size_mm: float = 14.0,
+        nut_size_mm: float = 6.0,
+        mesh=None,
+        cache_size: int = 64,
+        interpolate: bool = False,
+        grid_per_side: int = GRID_PER_SIDE,
+    ):
         if thermal not in ("1d", "3d"):
             raise InputError(f"thermal backend {thermal!r}; allowed '1d', '3d'")
         super().__init__(spec, campaign, dx_mm=10.0, nuisance=nuisance, cache_size=cache_size)
@@ -108,10 +119,13 @@ class PipelineForwardModel(ForwardModel):
         if campaign.friction_rpm is not None:
             from ballscrew.spec.model import FrictionTorqueCurve
 
-            curve = FrictionTorqueCurve(tuple(float(v) for v in campaign.friction_rpm),
-                                        tuple(float(v) for v in campaign.friction_torque_Nm))
-            self._specs = {k: s.replace(operation=dataclasses.replace(s.operation, friction_torque=curve))
-                           for k, s in self._specs.items()}
+            curve = FrictionTorqueCurve(
+                tuple(float(v) for v in campaign.friction_rpm), tuple(float(v) for v in campaign.friction_torque_Nm)
+            )
+            self._specs = {
+                k: s.replace(operation=dataclasses.replace(s.operation, friction_torque=curve))
+                for k, s in self._specs.items()
+            }
         self._layouts = {k: beam.layout(s) for k, s in self._specs.items()}
         self._pipe_cache: OrderedDict = OrderedDict()
         self._beam_cache: OrderedDict = OrderedDict()
@@ -135,7 +149,7 @@ class PipelineForwardModel(ForwardModel):
                     nodes[p] = np.linspace(a + 1e-4, b - 1e-4, max(3, int((b - a) / 0.01)))
             self._cuts = cut_planes(self.mesh.points_m, self.mesh.tets, self.mesh.tet_part, self.mesh.part_names, nodes)
             off = self._cuts.row_offsets
-            self._x_rows = [np.array(self._cuts.x_m[off[k]:off[k + 1]]) for k in range(len(self._cuts.components))]
+            self._x_rows = [np.array(self._cuts.x_m[off[k] : off[k + 1]]) for k in range(len(self._cuts.components))]
 
     # ------------------------------------------------------------------ thermal stage
     def _solve_operator(self, test_id: str, cond: float, conv: float) -> np.ndarray:
@@ -144,8 +158,9 @@ class PipelineForwardModel(ForwardModel):
         from fem3d.thermal import unit_responses
 
         s = self._specs[test_id]
-        prob = dataclasses.replace(problem_from_spec(s, self.mesh), nut_screw_conductance_factor=cond,
-                                   convection_factor=conv)
+        prob = dataclasses.replace(
+            problem_from_spec(s, self.mesh), nut_screw_conductance_factor=cond, convection_factor=conv
+        )
         # the operator is fixed by the problem (conductivities, faces, sources that freeze h) and the
         # spec's operation and thermal settings (the correlations read them); the mesh by identity
         key = (id(self.mesh), self.mesh.n_nodes, repr(prob), repr(s.operation), repr(s.thermal))
@@ -156,7 +171,9 @@ class PipelineForwardModel(ForwardModel):
             return hit[2]
         ur = unit_responses(self.mesh, prob)
         if not ur.converged:
-            raise PipelineError(f"3d thermal of test {test_id!r} (conductance x{cond:.3g}, convection x{conv:.3g}) did not converge")
+            raise PipelineError(
+                f"3d thermal of test {test_id!r} (conductance x{cond:.3g}, convection x{conv:.3g}) did not converge"
+            )
         self.n_solves += 1
         names = tuple(sorted(ur.responses_K_per_W))
         self._check_sources(test_id, names)
@@ -171,7 +188,9 @@ class PipelineForwardModel(ForwardModel):
         if self._source_names is None:
             self._source_names = names
         elif names != self._source_names:
-            raise PipelineError(f"3d model of test {test_id!r}: sources {list(names)}, expected {list(self._source_names)}")
+            raise PipelineError(
+                f"3d model of test {test_id!r}: sources {list(names)}, expected {list(self._source_names)}"
+            )
 
     def _spline(self, test_id: str, effect_id: str):
         """Cubic spline in log(factor) of the reduced responses over :func:`operator_grid`."""
@@ -181,8 +200,12 @@ class PipelineForwardModel(ForwardModel):
         sp = self._splines.get(key)
         if sp is None:
             g = operator_grid(effect_id, self.grid_per_side)
-            ops = [self._solve_operator(test_id, f, 1.0) if effect_id == "contact_conductance"
-                   else self._solve_operator(test_id, 1.0, f) for f in g]
+            ops = [
+                self._solve_operator(test_id, f, 1.0)
+                if effect_id == "contact_conductance"
+                else self._solve_operator(test_id, 1.0, f)
+                for f in g
+            ]
             sp = CubicSpline(np.log(g), np.stack(ops), axis=0)
             self._splines[key] = sp
         return sp
@@ -216,10 +239,16 @@ class PipelineForwardModel(ForwardModel):
             from beam import thermal1d
 
             share = s.operation.heat_partition_nut if eff.nut_share is None else eff.nut_share
-            r = thermal1d.solve(s, self._layouts[t.id], heat_partition_nut=share,
-                                nut_screw_conductance_factor=eff.conductance_factor,
-                                convection_factor=eff.convection_factor, table_heat_W=eff.table_heat_W,
-                                bearing_heat_W=2.0 * eff.bearing_heat_W, ambient_offset_K=eff.ambient_offset_K)
+            r = thermal1d.solve(
+                s,
+                self._layouts[t.id],
+                heat_partition_nut=share,
+                nut_screw_conductance_factor=eff.conductance_factor,
+                convection_factor=eff.convection_factor,
+                table_heat_W=eff.table_heat_W,
+                bearing_heat_W=2.0 * eff.bearing_heat_W,
+                ambient_offset_K=eff.ambient_offset_K,
+            )
             self.n_solves += 1
             if not r.converged:
                 raise PipelineError(f"1d thermal of test {t.id!r} did not converge ({r.iterations} iterations)")
@@ -235,7 +264,7 @@ class PipelineForwardModel(ForwardModel):
         else:  # no heat: the air temperature whatever the operator
             T = np.full(self._cuts.x_m.size, air)
         off = self._cuts.row_offsets
-        return {c: (self._x_rows[k], T[off[k]:off[k + 1]]) for k, c in enumerate(self._cuts.components)}
+        return {c: (self._x_rows[k], T[off[k] : off[k + 1]]) for k, c in enumerate(self._cuts.components)}
 
     # ------------------------------------------------------------------ structural stage
     def structural(self, t: TestPoint, eff: EffectInputs, profiles, force_N: np.ndarray):
@@ -247,22 +276,37 @@ class PipelineForwardModel(ForwardModel):
         temps = {c: np.interp(x, *profiles[c]) for c, x in lay.nodes_x_m.items() if c in profiles}
         force = np.asarray(force_N, dtype=float)
         radial = radial_growth_factor(s, eff)
-        key = (t.id, eff.preload_factor, eff.contact_factor, radial, force.tobytes(),
-               tuple((c, v.tobytes()) for c, v in sorted(temps.items())))
+        key = (
+            t.id,
+            eff.preload_factor,
+            eff.contact_factor,
+            radial,
+            force.tobytes(),
+            tuple((c, v.tobytes()) for c, v in sorted(temps.items())),
+        )
         hit = self._beam_cache.get(key)
         if hit is None:
-            s_eff = s.replace(loads=dataclasses.replace(s.loads, force_N=tuple(float(f) for f in force)),
-                              preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor))
+            s_eff = s.replace(
+                loads=dataclasses.replace(s.loads, force_N=tuple(float(f) for f in force)),
+                preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor),
+            )
             contact = bh.ball_contact(s_eff)
             if eff.contact_factor != 1.0:
                 # Q = f K delta^1.5: the compliances eta scale by 1 / f
                 f = eff.contact_factor
-                contact = dataclasses.replace(contact, screw=dataclasses.replace(contact.screw, eta_per_Pa=contact.screw.eta_per_Pa / f),
-                                              nut=dataclasses.replace(contact.nut, eta_per_Pa=contact.nut.eta_per_Pa / f))
+                contact = dataclasses.replace(
+                    contact,
+                    screw=dataclasses.replace(contact.screw, eta_per_Pa=contact.screw.eta_per_Pa / f),
+                    nut=dataclasses.replace(contact.nut, eta_per_Pa=contact.nut.eta_per_Pa / f),
+                )
             res = beam.solve(s_eff, temps, layout=lay, contact=contact, radial_factor=radial)
             if not res.converged:
                 raise PipelineError(f"beam solve of test {t.id!r} failed at {res.failed_step}: {res.message}")
-            hit = (np.asarray(res.displacement_um, dtype=float), res.preload_N["nut1"]["after"], res.preload_N["nut2"]["after"])
+            hit = (
+                np.asarray(res.displacement_um, dtype=float),
+                res.preload_N["nut1"]["after"],
+                res.preload_N["nut2"]["after"],
+            )
             self._beam_cache[key] = hit
             if len(self._beam_cache) > 4 * self._cache_size:
                 self._beam_cache.popitem(last=False)
@@ -282,6 +326,7 @@ def make_model(backend: str, spec, campaign: Campaign, dx_mm: float = 10.0, nuis
     if backend == "reduced":
         return ForwardModel(spec, campaign, dx_mm=dx_mm, nuisance=nuisance)
     if backend in ("1d", "3d"):
-        return PipelineForwardModel(spec, campaign, thermal=backend, nuisance=nuisance, mesh=mesh,
-                                    interpolate=nuisance is None)
+        return PipelineForwardModel(
+            spec, campaign, thermal=backend, nuisance=nuisance, mesh=mesh, interpolate=nuisance is None
+        )
     raise InputError(f"backend {backend!r}; allowed {BACKENDS}")

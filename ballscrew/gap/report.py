@@ -27,43 +27,64 @@ def answers(d: Diagnosis, campaign: Campaign) -> list[str]:
     txt = "**Where.** "
     if sens:
         s = sens[0]
-        txt += (f"The largest temperature residual is {s['residual_K']:+.2f} K (z = {s['z']:+.1f}) at sensor "
-                f"`{s['sensor']}` ({s['component']}, x = {s['x_mm']:.0f} mm) in test `{s['test_id']}`. ")
+        txt += (
+            f"The largest temperature residual is {s['residual_K']:+.2f} K (z = {s['z']:+.1f}) at sensor "
+            f"`{s['sensor']}` ({s['component']}, x = {s['x_mm']:.0f} mm) in test `{s['test_id']}`. "
+        )
     if steps:
         s = steps[0]
-        txt += (f"The largest displacement residual is {s['residual_um']:+.3f} um (z = {s['z']:+.1f}) at "
-                f"{s['force_N']:.0f} N in test `{s['test_id']}`. ")
+        txt += (
+            f"The largest displacement residual is {s['residual_um']:+.3f} um (z = {s['z']:+.1f}) at "
+            f"{s['force_N']:.0f} N in test `{s['test_id']}`. "
+        )
     dec = max(w["decomposition"], key=lambda r: abs(r["offset_um"]) + abs(r["slope_um_per_kN"]))
-    txt += (f"Split into shape, the largest displacement gap (test `{dec['test_id']}`) is an offset of "
-            f"{dec['offset_um']:+.3f} um, a slope of {dec['slope_um_per_kN']:+.3f} um/kN and a curvature of "
-            f"{dec['curvature']:+.4f} um/kN^2. Running the structural stage on the measured temperatures removes "
-            f"{100 * share['thermal']:.0f} % of the displacement gap: {100 * share['thermal']:.0f} % lies in the "
-            f"thermal stage, {100 * share['structural']:.0f} % in the structural stage.")
+    txt += (
+        f"Split into shape, the largest displacement gap (test `{dec['test_id']}`) is an offset of "
+        f"{dec['offset_um']:+.3f} um, a slope of {dec['slope_um_per_kN']:+.3f} um/kN and a curvature of "
+        f"{dec['curvature']:+.4f} um/kN^2. Running the structural stage on the measured temperatures removes "
+        f"{100 * share['thermal']:.0f} % of the displacement gap: {100 * share['thermal']:.0f} % lies in the "
+        f"thermal stage, {100 * share['structural']:.0f} % in the structural stage."
+    )
     out.append(txt)
     top = d.ranking[0]
     if d.verdict == "effect":
-        txt = (f"**Which.** `{top.effect}` ({CATALOGUE[top.effect].description}): "
-               f"{_fmt_params(top.params, top.param_std)}; it lowers BIC by {top.delta_bic:.1f}.")
+        txt = (
+            f"**Which.** `{top.effect}` ({CATALOGUE[top.effect].description}): "
+            f"{_fmt_params(top.params, top.param_std)}; it lowers BIC by {top.delta_bic:.1f}."
+        )
         if len(d.selection) > 1:
             last = d.selection[-1]
-            txt += f" Forward selection adds {', '.join('`%s`' % e for e in last['effects'][1:])} (BIC lowered by {last['delta_bic']:.1f} in total)."
+            txt += (
+                f" Forward selection adds {', '.join('`%s`' % e for e in last['effects'][1:])} "
+                f"(BIC lowered by {last['delta_bic']:.1f} in total)."
+            )
     elif d.verdict == "indistinguishable":
         sep = d.separating or {}
-        where = (f"a temperature sensor on {sep.get('component')} at x = {sep.get('x_mm', 0):.0f} mm in test "
-                 f"`{sep.get('test_id')}`" if sep.get("kind") == "temperature"
-                 else f"the displacement at {sep.get('force_N', 0):.0f} N in test `{sep.get('test_id')}`")
-        txt = (f"**Which.** The data cannot tell {' and '.join('`%s`' % e for e in d.best)} apart "
-               f"(parameter correlation {sep.get('correlation', float('nan')):.2f}; BIC lowered by "
-               + ", ".join(f"{r.delta_bic:.1f}" for r in d.ranking if r.effect in d.best)
-               + f"). The measurement that would separate them is {where}, where the two fitted models differ "
-               f"by {sep.get('difference', float('nan')):.3g} {sep.get('unit', '')} ({sep.get('z', float('nan')):.1f} std).")
+        where = (
+            f"a temperature sensor on {sep.get('component')} at x = {sep.get('x_mm', 0):.0f} mm in test "
+            f"`{sep.get('test_id')}`"
+            if sep.get("kind") == "temperature"
+            else f"the displacement at {sep.get('force_N', 0):.0f} N in test `{sep.get('test_id')}`"
+        )
+        txt = (
+            f"**Which.** The data cannot tell {' and '.join('`%s`' % e for e in d.best)} apart "
+            f"(parameter correlation {sep.get('correlation', float('nan')):.2f}; BIC lowered by "
+            + ", ".join(f"{r.delta_bic:.1f}" for r in d.ranking if r.effect in d.best)
+            + f"). The measurement that would separate them is {where}, where the two fitted models differ "
+            f"by {sep.get('difference', float('nan')):.3g} {sep.get('unit', '')} "
+            f"({sep.get('z', float('nan')):.1f} std)."
+        )
     elif d.verdict == "none":
-        txt = (f"**Which.** No significant effect: none lowers BIC by 6 or more (best `{top.effect}`, "
-               f"{top.delta_bic:.1f}); chi2 = {d.chi2_before:.1f} for {d.n} observations is within the noise.")
+        txt = (
+            f"**Which.** No significant effect: none lowers BIC by 6 or more (best `{top.effect}`, "
+            f"{top.delta_bic:.1f}); chi2 = {d.chi2_before:.1f} for {d.n} observations is within the noise."
+        )
     else:
-        txt = (f"**Which.** Not explained by the catalogue: the best explanation (`{top.effect}`, BIC lowered by "
-               f"{top.delta_bic:.1f}) leaves chi2 = {d.chi2_after:.1f} for {d.n} observations, above the noise "
-               f"limit {d.noise_level['chi2_noise_limit']:.1f}.")
+        txt = (
+            f"**Which.** Not explained by the catalogue: the best explanation (`{top.effect}`, BIC lowered by "
+            f"{top.delta_bic:.1f}) leaves chi2 = {d.chi2_after:.1f} for {d.n} observations, above the noise "
+            f"limit {d.noise_level['chi2_noise_limit']:.1f}."
+        )
     out.append(txt)
     shrink = 1.0 - top.heldout_rms_after / top.heldout_rms_before if top.heldout_rms_before > 0 else float("nan")
     out.append(
@@ -73,7 +94,11 @@ def answers(d: Diagnosis, campaign: Campaign) -> list[str]:
         f"{top.heldout_rms_after:.2f} on held-out tests (leave one test out; {top.heldout_rms_K_before:.3f} -> "
         f"{top.heldout_rms_K_after:.3f} K, {top.heldout_rms_um_before:.3f} -> {top.heldout_rms_um_after:.3f} um): "
         f"the held-out gap shrinks by {100 * shrink:.0f} %."
-        + ("" if d.verdict in ("effect", "indistinguishable") else " (The effect is not significant; this is for reference.)")
+        + (
+            ""
+            if d.verdict in ("effect", "indistinguishable")
+            else " (The effect is not significant; this is for reference.)"
+        )
     )
     return out
 
@@ -91,39 +116,79 @@ def _table(rows: list[dict], cols: list[str], fmt: dict | None = None) -> list[s
 
 
 def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str) -> None:
-    lines = [f"# Sim-to-real gap: `{spec_name}`", "", f"Verdict: **{d.verdict}**" + (f" ({', '.join(d.best)})" if d.best else ""), ""]
+    lines = [
+        f"# Sim-to-real gap: `{spec_name}`",
+        "",
+        f"Verdict: **{d.verdict}**" + (f" ({', '.join(d.best)})" if d.best else ""),
+        "",
+    ]
     for a in answers(d, campaign):
         lines += [a, ""]
-    lines += ["## Effect ranking (each effect fitted alone)", "",
-              "RMS normalised by the measurement std, after calibrating the nuisance material data within their "
-              "tolerances; held-out: leave one test out.", ""]
-    rows = [{"effect": r.effect, "params": _fmt_params(r.params, r.param_std), "delta_bic": r.delta_bic,
-             "rms": f"{r.rms_before:.2f} -> {r.rms_after:.2f}", "held-out rms": f"{r.heldout_rms_before:.2f} -> {r.heldout_rms_after:.2f}",
-             "K": f"{r.rms_K_before:.3f} -> {r.rms_K_after:.3f}", "um": f"{r.rms_um_before:.3f} -> {r.rms_um_after:.3f}"}
-            for r in d.ranking]
+    lines += [
+        "## Effect ranking (each effect fitted alone)",
+        "",
+        "RMS normalised by the measurement std, after calibrating the nuisance material data within their "
+        "tolerances; held-out: leave one test out.",
+        "",
+    ]
+    rows = [
+        {
+            "effect": r.effect,
+            "params": _fmt_params(r.params, r.param_std),
+            "delta_bic": r.delta_bic,
+            "rms": f"{r.rms_before:.2f} -> {r.rms_after:.2f}",
+            "held-out rms": f"{r.heldout_rms_before:.2f} -> {r.heldout_rms_after:.2f}",
+            "K": f"{r.rms_K_before:.3f} -> {r.rms_K_after:.3f}",
+            "um": f"{r.rms_um_before:.3f} -> {r.rms_um_after:.3f}",
+        }
+        for r in d.ranking
+    ]
     lines += _table(rows, ["effect", "params", "delta_bic", "rms", "held-out rms", "K", "um"], {"delta_bic": "{:.1f}"})
     if d.selection:
         lines += ["", "## Forward selection", ""]
-        lines += _table([{"effects": ", ".join(s["effects"]), "delta_bic": s["delta_bic"], "chi2": s["chi2"]} for s in d.selection],
-                        ["effects", "delta_bic", "chi2"], {"delta_bic": "{:.1f}", "chi2": "{:.1f}"})
+        lines += _table(
+            [{"effects": ", ".join(s["effects"]), "delta_bic": s["delta_bic"], "chi2": s["chi2"]} for s in d.selection],
+            ["effects", "delta_bic", "chi2"],
+            {"delta_bic": "{:.1f}", "chi2": "{:.1f}"},
+        )
     if d.verification:
         v = d.verification
-        lines += ["", f"## Check on the {v['backend']} pipeline stages", "",
-                  f"Refitted there: {v['params']} (std {v['param_std']}). Normalised residual RMS of the pipeline model "
-                  f"{v['rms_before']:.2f} -> {v['rms_after']:.2f} ({v['rms_K_before']:.3f} -> {v['rms_K_after']:.3f} K, "
-                  f"{v['rms_um_before']:.3f} -> {v['rms_um_after']:.3f} um)."]
-    lines += ["", "## Stage substitution", "",
-              f"Displacement chi2 with the computed temperatures {d.where['stage_share']['chi2_model']:.1f}, with the measured "
-              f"ones {d.where['stage_share']['chi2_measured_temperatures']:.1f}.", "",
-              "## Temperature residuals (measured - model)", ""]
-    lines += _table(d.where["sensors"], ["test_id", "sensor", "component", "x_mm", "measured_C", "model_C", "residual_K", "z"],
-                    {"x_mm": "{:.0f}", "measured_C": "{:.3f}", "model_C": "{:.3f}", "residual_K": "{:+.3f}", "z": "{:+.1f}"})
+        lines += [
+            "",
+            f"## Check on the {v['backend']} pipeline stages",
+            "",
+            f"Refitted there: {v['params']} (std {v['param_std']}). Normalised residual RMS of the pipeline model "
+            f"{v['rms_before']:.2f} -> {v['rms_after']:.2f} ({v['rms_K_before']:.3f} -> {v['rms_K_after']:.3f} K, "
+            f"{v['rms_um_before']:.3f} -> {v['rms_um_after']:.3f} um).",
+        ]
+    lines += [
+        "",
+        "## Stage substitution",
+        "",
+        "Displacement chi2 with the computed temperatures "
+        f"{d.where['stage_share']['chi2_model']:.1f}, with the measured "
+        f"ones {d.where['stage_share']['chi2_measured_temperatures']:.1f}.",
+        "",
+        "## Temperature residuals (measured - model)",
+        "",
+    ]
+    lines += _table(
+        d.where["sensors"],
+        ["test_id", "sensor", "component", "x_mm", "measured_C", "model_C", "residual_K", "z"],
+        {"x_mm": "{:.0f}", "measured_C": "{:.3f}", "model_C": "{:.3f}", "residual_K": "{:+.3f}", "z": "{:+.1f}"},
+    )
     lines += ["", "## Load-step residuals (measured - model)", ""]
-    lines += _table(d.where["load_steps"], ["test_id", "force_N", "measured_um", "model_um", "residual_um", "z"],
-                    {"force_N": "{:.0f}", "measured_um": "{:.3f}", "model_um": "{:.3f}", "residual_um": "{:+.3f}", "z": "{:+.1f}"})
+    lines += _table(
+        d.where["load_steps"],
+        ["test_id", "force_N", "measured_um", "model_um", "residual_um", "z"],
+        {"force_N": "{:.0f}", "measured_um": "{:.3f}", "model_um": "{:.3f}", "residual_um": "{:+.3f}", "z": "{:+.1f}"},
+    )
     lines += ["", "## Displacement residual: offset, slope, curvature", ""]
-    lines += _table(d.where["decomposition"], ["test_id", "offset_um", "slope_um_per_kN", "curvature"],
-                    {"offset_um": "{:+.4f}", "slope_um_per_kN": "{:+.4f}", "curvature": "{:+.5f}"})
+    lines += _table(
+        d.where["decomposition"],
+        ["test_id", "offset_um", "slope_um_per_kN", "curvature"],
+        {"offset_um": "{:+.4f}", "slope_um_per_kN": "{:+.4f}", "curvature": "{:+.5f}"},
+    )
     lines += ["", "Plots: `residuals_along_axis.png`, `load_displacement.png`, `effect_ranking.png`.", ""]
     path.write_text("\n".join(lines), encoding="utf-8")
 
@@ -163,7 +228,9 @@ def write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
             if not sel:
                 continue
             kw = {"color": line.get_color()} if line is not None else {}
-            line = ax.plot([r["x_mm"] for r in sel], [r["z"] for r in sel], markers[comp], label=f"{tid} / {comp}", **kw)[0]
+            line = ax.plot(
+                [r["x_mm"] for r in sel], [r["z"] for r in sel], markers[comp], label=f"{tid} / {comp}", **kw
+            )[0]
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("temperature residual / std")
@@ -190,7 +257,7 @@ def write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
         ax.set_xlabel("force [kN]")
         ax.set_ylabel("displacement [um]")
         ax.legend(fontsize=7)
-    for ax in list(axs.flat)[len(tests):]:
+    for ax in list(axs.flat)[len(tests) :]:
         ax.axis("off")
     fig.tight_layout()
     fig.savefig(folder / "load_displacement.png", dpi=110)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
+
 from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -90,8 +91,18 @@ def fit_bounded(resid, x0, lower, upper, scale=None, scan: int = 0) -> FitResult
     # start strictly inside the bounds (trf needs an interior point)
     span = hi - lo
     x0 = np.clip(x0, lo + 1e-6 * span, hi - 1e-6 * span)
-    r = least_squares(resid, x0, bounds=(lo, hi), x_scale=scale, method="trf",
-                      diff_step=1e-4, xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
+    r = least_squares(
+        resid,
+        x0,
+        bounds=(lo, hi),
+        x_scale=scale,
+        method="trf",
+        diff_step=1e-4,
+        xtol=1e-10,
+        ftol=1e-10,
+        gtol=1e-10,
+        max_nfev=200,
+    )
     J = r.jac
     cov = covariance(np.asarray(J))
     std = np.sqrt(np.abs(np.diag(cov)))
@@ -99,8 +110,9 @@ def fit_bounded(resid, x0, lower, upper, scale=None, scan: int = 0) -> FitResult
     corr = cov / np.outer(d, d)
     chi2 = float(np.sum(r.fun**2))
     n, k = len(r.fun), len(x0)
-    return FitResult(r.x, std, cov, corr, chi2, n, k, bic(chi2, k, n), bool(r.status > 0), int(r.nfev),
-                     str(r.message), r.fun)
+    return FitResult(
+        r.x, std, cov, corr, chi2, n, k, bic(chi2, k, n), bool(r.status > 0), int(r.nfev), str(r.message), r.fun
+    )
 
 
 def chi2_above_noise(chi2: float, n: int, k: int = 0, p: float = 1e-4) -> bool:
@@ -115,8 +127,14 @@ def noise_limit(n: int, k: int = 0, p: float = 1e-4) -> float:
     return float(chi2_dist.ppf(1.0 - p, max(n - k, 1)))
 
 
-def forward_selection(fit_set, first: list[str], candidates: list[str], first_fit: FitResult,
-                      threshold: float = STRONG_EVIDENCE, max_size: int = 3):
+def forward_selection(
+    fit_set,
+    first: list[str],
+    candidates: list[str],
+    first_fit: FitResult,
+    threshold: float = STRONG_EVIDENCE,
+    max_size: int = 3,
+):
     """Greedy additions while they pay: add the candidate that lowers BIC most, if by >= threshold.
 
     ``fit_set(list of ids) -> FitResult``.  Returns the steps as (ids, FitResult, delta_bic).

@@ -16,11 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew.errors import SolveError
+
 from .effects import effect_inputs
 from .forward import ForwardModel
 from .measurements import Campaign, DisplacementTable, TemperatureTable, TestPoint, write_campaign
 from .nuisance import NUISANCE
-from ballscrew.errors import SolveError
 
 SYNTH_DX_MM = 2.0  # the truth's cell size; the diagnosis runs at 10 mm
 LOAD_STEPS_N = tuple(-500.0 * i for i in range(7))  # 0 to -3 kN in 0.5 kN steps (reference sec. 6.1)
@@ -83,13 +84,24 @@ def design_campaign(spec, tests=None, sensors=None, noise_K: float = 0.05, noise
     tt, ts, tc, tx = [], [], [], []
     for t in tests:
         for name, comp, x in sensors:
-            tt.append(t.id); ts.append(name); tc.append(comp); tx.append(float(x))
+            tt.append(t.id)
+            ts.append(name)
+            tc.append(comp)
+            tx.append(float(x))
     nt = len(tt)
     return Campaign(
         tests=tests,
-        displacement=DisplacementTable(np.array(dt, dtype=object), np.array(df), np.full(nd, np.nan), np.full(nd, noise_um)),
-        temperatures=TemperatureTable(np.array(tt, dtype=object), np.array(ts, dtype=object), np.array(tc, dtype=object),
-                                      np.array(tx), np.full(nt, np.nan), np.full(nt, noise_K)),
+        displacement=DisplacementTable(
+            np.array(dt, dtype=object), np.array(df), np.full(nd, np.nan), np.full(nd, noise_um)
+        ),
+        temperatures=TemperatureTable(
+            np.array(tt, dtype=object),
+            np.array(ts, dtype=object),
+            np.array(tc, dtype=object),
+            np.array(tx),
+            np.full(nt, np.nan),
+            np.full(nt, noise_K),
+        ),
     )
 
 
@@ -106,9 +118,18 @@ def friction_curve(spec, preload_factor: float = 1.0):
     return rpm, np.where(rpm > 0, Fn * mu * rc, 0.0)
 
 
-def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict | None = None,
-               noise_K: float = 0.05, noise_um: float = 0.02, dx_mm: float = SYNTH_DX_MM,
-               jitter: bool = True, backend: str = "reduced", tests=None) -> SynthResult:
+def synthesize(
+    spec,
+    effects: dict | None = None,
+    seed: int = 0,
+    perturb: dict | None = None,
+    noise_K: float = 0.05,
+    noise_um: float = 0.02,
+    dx_mm: float = SYNTH_DX_MM,
+    jitter: bool = True,
+    backend: str = "reduced",
+    tests=None,
+) -> SynthResult:
     """A noisy campaign from the model with ``effects`` on (``{id: {param: value}}``).
 
     Parameters
@@ -138,8 +159,9 @@ def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict |
         from .pipeline_backend import PipelineForwardModel
 
         fine = true_spec.with_value("beam.element_size_mm", 0.5 * true_spec.beam.element_size_mm)
-        truth_model = PipelineForwardModel(fine, design, thermal=backend, nuisance=nuis,
-                                           size_mm=0.5 * 14.0, nut_size_mm=0.5 * 6.0)
+        truth_model = PipelineForwardModel(
+            fine, design, thermal=backend, nuisance=nuis, size_mm=0.5 * 14.0, nut_size_mm=0.5 * 6.0
+        )
     pred = truth_model.predict(eff)
     if not pred.converged:
         raise SolveError("synthetic truth: structural solve did not converge")
@@ -150,11 +172,19 @@ def synthesize(spec, effects: dict | None = None, seed: int = 0, perturb: dict |
         design.tests,
         DisplacementTable(d.test_id, d.force_N, u, d.std_um),
         TemperatureTable(t.test_id, t.sensor, t.component, t.x_mm, T, t.std_C),
-        rpm, torque,
+        rpm,
+        torque,
     )
-    truth = {"effects": effects or {}, "seed": seed, "perturb": perturb or {}, "nuisance": nuis, "dx_mm": dx_mm,
-             "backend": backend,
-             "noise_K": noise_K, "noise_um": noise_um}
+    truth = {
+        "effects": effects or {},
+        "seed": seed,
+        "perturb": perturb or {},
+        "nuisance": nuis,
+        "dx_mm": dx_mm,
+        "backend": backend,
+        "noise_K": noise_K,
+        "noise_um": noise_um,
+    }
     return SynthResult(camp, truth)
 
 

@@ -18,9 +18,16 @@ def sensor_rows(campaign: Campaign, T_model_C: np.ndarray) -> list[dict]:
     t = campaign.temperatures
     res = t.T_C - T_model_C
     return [
-        {"test_id": str(t.test_id[i]), "sensor": str(t.sensor[i]), "component": str(t.component[i]),
-         "x_mm": float(t.x_mm[i]), "measured_C": float(t.T_C[i]), "model_C": float(T_model_C[i]),
-         "residual_K": float(res[i]), "z": float(res[i] / t.std_C[i])}
+        {
+            "test_id": str(t.test_id[i]),
+            "sensor": str(t.sensor[i]),
+            "component": str(t.component[i]),
+            "x_mm": float(t.x_mm[i]),
+            "measured_C": float(t.T_C[i]),
+            "model_C": float(T_model_C[i]),
+            "residual_K": float(res[i]),
+            "z": float(res[i] / t.std_C[i]),
+        }
         for i in range(len(t))
     ]
 
@@ -29,8 +36,14 @@ def load_step_rows(campaign: Campaign, u_model_um: np.ndarray) -> list[dict]:
     d = campaign.displacement
     res = d.displacement_um - u_model_um
     return [
-        {"test_id": str(d.test_id[i]), "force_N": float(d.force_N[i]), "measured_um": float(d.displacement_um[i]),
-         "model_um": float(u_model_um[i]), "residual_um": float(res[i]), "z": float(res[i] / d.std_um[i])}
+        {
+            "test_id": str(d.test_id[i]),
+            "force_N": float(d.force_N[i]),
+            "measured_um": float(d.displacement_um[i]),
+            "model_um": float(u_model_um[i]),
+            "residual_um": float(res[i]),
+            "z": float(res[i] / d.std_um[i]),
+        }
         for i in range(len(d))
     ]
 

@@ -11,6 +11,7 @@ v = n lead / 60; bearing housings rest.
 from __future__ import annotations
 
 import numpy as np
+
 from ballscrew.errors import InputError
 
 G_M_PER_S2 = 9.81

@@ -63,9 +63,7 @@ def friction_torque_Nm(spec, normal_loads_N: Mapping[str, float]) -> float:
     if op.friction_torque is not None:
         return float(np.interp(op.rpm, op.friction_torque.rpm, op.friction_torque.torque_Nm))
     if op.friction_coefficient is None:
-        raise SourceError(
-            "operation: neither friction_torque nor friction_coefficient is given; allowed: one of them"
-        )
+        raise SourceError("operation: neither friction_torque nor friction_coefficient is given; allowed: one of them")
     r_c_m = (op.action_radius_mm if op.action_radius_mm is not None else 0.5 * spec.screw.pitch_diameter_mm) * 1e-3
     return float(sum(normal_loads_N.values()) * op.friction_coefficient * r_c_m)
 

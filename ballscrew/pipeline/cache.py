@@ -19,10 +19,34 @@ from ballscrew.spec._fields import to_dict
 # bump when a stage's numerics change so stale entries are not reused
 STAGE_VERSIONS = {"mesh": 1, "thermal": 1}
 
-MESH_SECTIONS = ("screw", "balls", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating", "mesh", "thermal", "operation")
+MESH_SECTIONS = (
+    "screw",
+    "balls",
+    "nut1",
+    "nut2",
+    "spacer",
+    "table",
+    "bearing_fixed",
+    "bearing_floating",
+    "mesh",
+    "thermal",
+    "operation",
+)
 THERMAL_SECTIONS = (
-    "screw", "balls", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating",
-    "mesh", "thermal", "operation", "materials", "contact", "preload",
+    "screw",
+    "balls",
+    "nut1",
+    "nut2",
+    "spacer",
+    "table",
+    "bearing_fixed",
+    "bearing_floating",
+    "mesh",
+    "thermal",
+    "operation",
+    "materials",
+    "contact",
+    "preload",
 )
 
 
@@ -40,7 +64,11 @@ def stage_key(spec, stage: str, sections: tuple[str, ...]) -> str:
         op = data.get("operation", {})
         data["operation"] = {"stroke_mm": op.get("stroke_mm")}
         th = data.get("thermal", {})
-        data["thermal"] = {k: v for k, v in th.items() if k.endswith("_conductance_W_per_m2K") and k != "nut_screw_conductance_W_per_m2K"}
+        data["thermal"] = {
+            k: v
+            for k, v in th.items()
+            if k.endswith("_conductance_W_per_m2K") and k != "nut_screw_conductance_W_per_m2K"
+        }
     payload = {"stage": stage, "version": STAGE_VERSIONS[stage], "spec": {k: data.get(k) for k in sections}}
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]

@@ -12,13 +12,21 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
 from ballscrew.errors import InputError
 
 FIGSIZE = (8.0, 5.0)
 DPI = 100
 
-COLOURS = {"screw": "tab:blue", "nut1": "tab:red", "nut2": "tab:orange", "spacer": "tab:green",
-           "table": "tab:purple", "bearing_fixed": "tab:brown", "bearing_floating": "tab:gray"}
+COLOURS = {
+    "screw": "tab:blue",
+    "nut1": "tab:red",
+    "nut2": "tab:orange",
+    "spacer": "tab:green",
+    "table": "tab:purple",
+    "bearing_fixed": "tab:brown",
+    "bearing_floating": "tab:gray",
+}
 
 
 def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
@@ -47,8 +55,14 @@ def plot_temperature_along_axis(path, profiles: dict, ambient_C: float | None = 
         ax.plot(x_mm, T_C, "o-", ms=2.5, lw=1.2, label=name, color=COLOURS.get(name))
     if ambient_C is not None:
         ax.axhline(ambient_C, color="k", lw=0.8, ls="--", label="ambient")
-    _finish(fig, ax, path, "axial position x [mm]", "cross-section mean temperature [°C]",
-            title or "Temperature along the axis per component")
+    _finish(
+        fig,
+        ax,
+        path,
+        "axial position x [mm]",
+        "cross-section mean temperature [°C]",
+        title or "Temperature along the axis per component",
+    )
 
 
 def plot_load_displacement(path, curves: dict, title: str = ""):
@@ -61,8 +75,14 @@ def plot_load_displacement(path, curves: dict, title: str = ""):
     for case, (F, d) in curves.items():
         marker, colour = style.get(case, ("^-", None))
         ax.plot(np.asarray(F) * 1e-3, d, marker, label=case, color=colour)
-    _finish(fig, ax, path, "external axial force on nut 1 [kN]", "displacement nut 1 to screw [µm]",
-            title or "Load-displacement curve with and without the thermal load")
+    _finish(
+        fig,
+        ax,
+        path,
+        "external axial force on nut 1 [kN]",
+        "displacement nut 1 to screw [µm]",
+        title or "Load-displacement curve with and without the thermal load",
+    )
 
 
 def plot_ball_loads(path, loads: dict, force_N: float, title: str = ""):
@@ -71,7 +91,9 @@ def plot_ball_loads(path, loads: dict, force_N: float, title: str = ""):
     loads : dict case -> dict nut -> (x_mm (n,), normal_load_N (n,))
     """
     cases = list(loads)
-    fig, axes = plt.subplots(1, len(cases), figsize=(FIGSIZE[0] * max(1, len(cases)) / 1.4, FIGSIZE[1]), squeeze=False, sharey=True)
+    fig, axes = plt.subplots(
+        1, len(cases), figsize=(FIGSIZE[0] * max(1, len(cases)) / 1.4, FIGSIZE[1]), squeeze=False, sharey=True
+    )
     for ax, case in zip(axes[0], cases):
         for nut, (x_mm, q) in loads[case].items():
             ax.plot(x_mm, q, "o", ms=3, label=nut, color=COLOURS.get(nut))
@@ -103,8 +125,15 @@ def render_temperature(path, vtu_path, clip_normal: str | None = "y", clim=None,
         grid = grid.clip(normal=clip_normal, origin=grid.center, invert=True)
     p = pv.Plotter(off_screen=True, window_size=list(window_size))
     p.set_background("white")
-    p.add_mesh(grid, scalars="T_C", cmap="inferno", clim=clim, show_edges=False, lighting=False,
-               scalar_bar_args={"title": "T [°C]", "color": "black"})
+    p.add_mesh(
+        grid,
+        scalars="T_C",
+        cmap="inferno",
+        clim=clim,
+        show_edges=False,
+        lighting=False,
+        scalar_bar_args={"title": "T [°C]", "color": "black"},
+    )
     p.add_text("temperature field", color="black", font_size=10)
     view = {"x": (1.0, 0.35, 0.45), "y": (0.3, 1.0, 0.9), "z": (0.3, 0.6, 1.0), None: (0.35, 1.0, 0.6)}
     p.view_vector(view[clip_normal], viewup=(0, 0, 1) if clip_normal != "z" else (0, 1, 0))

@@ -19,8 +19,8 @@ import numpy as np
 
 from ballscrew import spec as spec_mod
 
-from .errors import StageError
 from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key
+from .errors import StageError
 from .outdir import atomic_output_dir
 
 log = logging.getLogger(__name__)
@@ -180,12 +180,21 @@ def _stage_thermal(s, mesh, F_n_N: dict, cache: StageCache, force: bool, clock: 
         prob = _wrap("thermal", fproblem.problem_from_spec, s, mesh, ball_normal_load_N=F_n_N)
         res = _wrap("thermal", fthermal.solve, mesh, prob)
         if not res.converged:
-            raise StageError("thermal", f"did not converge: {res.iterations} fixed-point iterations, "
-                             f"last change {res.change_K:.3g} K, linear residual {res.residual:.3g}")
+            raise StageError(
+                "thermal",
+                f"did not converge: {res.iterations} fixed-point iterations, "
+                f"last change {res.change_K:.3g} K, linear residual {res.residual:.3g}",
+            )
     hb = res.heat_balance
-    info = {"converged": bool(res.converged), "fixed_point_iterations": int(res.iterations),
-            "linear_residual": float(res.residual), "last_change_K": float(res.change_K),
-            "timings_s": res.timings_s, "stats": _jsonable(res.stats), "h_W_per_m2K": res.h_W_per_m2K}
+    info = {
+        "converged": bool(res.converged),
+        "fixed_point_iterations": int(res.iterations),
+        "linear_residual": float(res.residual),
+        "last_change_K": float(res.change_K),
+        "timings_s": res.timings_s,
+        "stats": _jsonable(res.stats),
+        "h_W_per_m2K": res.h_W_per_m2K,
+    }
 
     def write(folder: Path):
         np.savez_compressed(folder / "field.npz", T_C=res.T_C)
@@ -234,7 +243,6 @@ def temperature_differences(s, reduced, T_mean) -> dict:
 
 
 def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict:
-    import beam
 
     T_max, T_mean = part_statistics(mesh, T)
     stiffness_rows = [dict(case=case, **row) for case, r in results.items() for row in r.stiffness_rows()]
@@ -250,13 +258,19 @@ def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict
         "T_mean_C": T_mean,
         "temperature_differences_K": temperature_differences(s, reduced, T_mean),
         "preload_N": {
-            nut: {"isothermal": float(results["isothermal"].preload_N[nut]["after"]),
-                  "thermal": float(results["thermal"].preload_N[nut]["after"])}
-            for nut in ("nut1", "nut2") if "thermal" in results
+            nut: {
+                "isothermal": float(results["isothermal"].preload_N[nut]["after"]),
+                "thermal": float(results["thermal"].preload_N[nut]["after"]),
+            }
+            for nut in ("nut1", "nut2")
+            if "thermal" in results
         },
         "stiffness": stiffness_rows,
-        "beam_model": {"bodies": s.beam.bodies, "radial_thermal_growth": s.beam.radial_thermal_growth,
-                       "contact_angle_model": s.contact.contact_angle_model},
+        "beam_model": {
+            "bodies": s.beam.bodies,
+            "radial_thermal_growth": s.beam.radial_thermal_growth,
+            "contact_angle_model": s.contact.contact_angle_model,
+        },
         "thermal_solver": info,
         "mesh": {"nodes": mesh.n_nodes, "tetrahedra": mesh.n_tets},
         "timings_s": {k: round(v, 4) for k, v in timings.items()},
@@ -266,8 +280,9 @@ def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict
 
 
 # --------------------------------------------------------------------------- API
-def run(spec, out: str | Path | None = None, *, cache_dir="default", force: bool = False,
-        progress=None, render: bool = True) -> RunResult:
+def run(
+    spec, out: str | Path | None = None, *, cache_dir="default", force: bool = False, progress=None, render: bool = True
+) -> RunResult:
     """Run every stage on ``spec`` (a :class:`spec.Spec` or a path) and, with ``out``, write every output.
 
     Parameters
@@ -355,14 +370,22 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     beam.write_ball_loads_csv(folder / "ball_loads.csv", result.beam)
 
     profiles = {c: result.profile(c) for c in result.mesh.part_names}
-    plots.plot_temperature_along_axis(folder / "temperature_along_axis.png", profiles, s.operation.ambient_C,
-                                      title=f"{s.name}: temperature along the axis ({s.operation.rpm:g} rpm)")
+    plots.plot_temperature_along_axis(
+        folder / "temperature_along_axis.png",
+        profiles,
+        s.operation.ambient_C,
+        title=f"{s.name}: temperature along the axis ({s.operation.rpm:g} rpm)",
+    )
     curves = {case: (np.asarray(r.force_N), np.asarray(r.displacement_um)) for case, r in result.beam.items()}
     plots.plot_load_displacement(folder / "load_displacement.png", curves, title=f"{s.name}: load-displacement")
     F = np.asarray(result.beam["isothermal"].force_N)
     i = int(np.argmax(np.abs(F)))
-    loads = {case: {nut: (np.asarray(r.ball_x_mm[nut]), np.asarray(r.ball_normal_load_N[nut][i]))
-                    for nut in ("nut1", "nut2")} for case, r in result.beam.items()}
+    loads = {
+        case: {
+            nut: (np.asarray(r.ball_x_mm[nut]), np.asarray(r.ball_normal_load_N[nut][i])) for nut in ("nut1", "nut2")
+        }
+        for case, r in result.beam.items()
+    }
     plots.plot_ball_loads(folder / "ball_loads.png", loads, float(F[i]), title=f"{s.name}: ball normal loads")
     if render:
         plots.render_temperature(folder / "temperature_3d.png", folder / "temperature.vtu")

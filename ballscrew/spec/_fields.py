@@ -41,9 +41,7 @@ def num(
     doc: str = "",
 ) -> Any:
     """A finite number field with optional bounds (``gt``/``ge``/``lt``/``le``)."""
-    return dataclasses.field(
-        default=default, metadata={"gt": gt, "ge": ge, "lt": lt, "le": le, "doc": doc}
-    )
+    return dataclasses.field(default=default, metadata={"gt": gt, "ge": ge, "lt": lt, "le": le, "doc": doc})
 
 
 def choice(default: Any = MISSING, *, options: tuple[str, ...], doc: str = "") -> Any:

@@ -62,82 +62,182 @@ def validate(s: Spec) -> Spec:
 
     sc = s.screw
     if not sc.root_diameter_mm < sc.outer_diameter_mm:
-        _fail("screw.root_diameter_mm", sc.root_diameter_mm, f"must be smaller than screw.outer_diameter_mm = {sc.outer_diameter_mm}")
+        _fail(
+            "screw.root_diameter_mm",
+            sc.root_diameter_mm,
+            f"must be smaller than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
+        )
     if not sc.root_diameter_mm < sc.pitch_diameter_mm:
-        _fail("screw.root_diameter_mm", sc.root_diameter_mm, f"must be smaller than screw.pitch_diameter_mm = {sc.pitch_diameter_mm}")
+        _fail(
+            "screw.root_diameter_mm",
+            sc.root_diameter_mm,
+            f"must be smaller than screw.pitch_diameter_mm = {sc.pitch_diameter_mm}",
+        )
     if sc.bearing_seat_diameter_mm is not None:
         if not sc.bearing_seat_diameter_mm < sc.outer_diameter_mm:
-            _fail("screw.bearing_seat_diameter_mm", sc.bearing_seat_diameter_mm, f"must be smaller than screw.outer_diameter_mm = {sc.outer_diameter_mm}")
+            _fail(
+                "screw.bearing_seat_diameter_mm",
+                sc.bearing_seat_diameter_mm,
+                f"must be smaller than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
+            )
         if sc.bearing_seat_fixed_length_mm + sc.bearing_seat_floating_length_mm >= sc.length_mm:
-            _fail("screw.bearing_seat_fixed_length_mm", sc.bearing_seat_fixed_length_mm, f"both seats together must be shorter than screw.length_mm = {sc.length_mm}")
+            _fail(
+                "screw.bearing_seat_fixed_length_mm",
+                sc.bearing_seat_fixed_length_mm,
+                f"both seats together must be shorter than screw.length_mm = {sc.length_mm}",
+            )
 
     # balls in the groove (ball must bridge the gap, stay above the root, fit in one lead)
     D = s.balls.diameter_mm
     if D >= sc.lead_mm:
-        _fail("balls.diameter_mm", D, f"must be smaller than screw.lead_mm = {sc.lead_mm} (adjacent grooves would overlap)")
+        _fail(
+            "balls.diameter_mm",
+            D,
+            f"must be smaller than screw.lead_mm = {sc.lead_mm} (adjacent grooves would overlap)",
+        )
     if sc.pitch_diameter_mm - D < sc.root_diameter_mm - 1e-9:
-        _fail("balls.diameter_mm", D, f"larger than the groove allows: pitch - ball = {sc.pitch_diameter_mm - D:g} mm lies below screw.root_diameter_mm = {sc.root_diameter_mm}")
+        _fail(
+            "balls.diameter_mm",
+            D,
+            f"larger than the groove allows: pitch - ball = {sc.pitch_diameter_mm - D:g} mm lies "
+            f"below screw.root_diameter_mm = {sc.root_diameter_mm}",
+        )
     if sc.pitch_diameter_mm - D >= sc.outer_diameter_mm:
-        _fail("balls.diameter_mm", D, f"too small: the ball does not reach into the screw groove (pitch - ball >= screw.outer_diameter_mm = {sc.outer_diameter_mm})")
+        _fail(
+            "balls.diameter_mm",
+            D,
+            "too small: the ball does not reach into the screw groove (pitch - ball >= "
+            f"screw.outer_diameter_mm = {sc.outer_diameter_mm})",
+        )
 
     L = sc.length_mm
     for nut in ("nut1", "nut2"):
         n = getattr(s, nut)
         if n.x_start_mm < s.seat_fixed_end_mm or n.x_end_mm > s.seat_floating_start_mm:
-            _fail(f"{nut}.x_start_mm", n.x_start_mm, f"nut {n.x_start_mm:g}..{n.x_end_mm:g} mm must lie on the threaded screw, {s.seat_fixed_end_mm:g}..{s.seat_floating_start_mm:g} mm (screw.length_mm = {L})")
+            _fail(
+                f"{nut}.x_start_mm",
+                n.x_start_mm,
+                f"nut {n.x_start_mm:g}..{n.x_end_mm:g} mm must lie on the threaded screw, "
+                f"{s.seat_fixed_end_mm:g}..{s.seat_floating_start_mm:g} mm (screw.length_mm = {L})",
+            )
         if not n.bore_diameter_mm > sc.outer_diameter_mm:
-            _fail(f"{nut}.bore_diameter_mm", n.bore_diameter_mm, f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}")
+            _fail(
+                f"{nut}.bore_diameter_mm",
+                n.bore_diameter_mm,
+                f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
+            )
         if not n.bore_diameter_mm < sc.pitch_diameter_mm + D:
-            _fail(f"{nut}.bore_diameter_mm", n.bore_diameter_mm, f"must be smaller than pitch + ball diameter = {sc.pitch_diameter_mm + D:g} (the ball must reach the nut groove)")
+            _fail(
+                f"{nut}.bore_diameter_mm",
+                n.bore_diameter_mm,
+                f"must be smaller than pitch + ball diameter = {sc.pitch_diameter_mm + D:g} (the ball "
+                "must reach the nut groove)",
+            )
         if not n.outer_diameter_mm > n.bore_diameter_mm:
-            _fail(f"{nut}.outer_diameter_mm", n.outer_diameter_mm, f"must be larger than {nut}.bore_diameter_mm = {n.bore_diameter_mm}")
+            _fail(
+                f"{nut}.outer_diameter_mm",
+                n.outer_diameter_mm,
+                f"must be larger than {nut}.bore_diameter_mm = {n.bore_diameter_mm}",
+            )
         if (n.flange_diameter_mm is None) != (n.flange_length_mm is None):
-            _fail(f"{nut}.flange_length_mm", n.flange_length_mm, "give flange_diameter_mm and flange_length_mm together, or neither")
+            _fail(
+                f"{nut}.flange_length_mm",
+                n.flange_length_mm,
+                "give flange_diameter_mm and flange_length_mm together, or neither",
+            )
         if n.has_flange:
             if not n.flange_diameter_mm > n.outer_diameter_mm:
-                _fail(f"{nut}.flange_diameter_mm", n.flange_diameter_mm, f"must be larger than {nut}.outer_diameter_mm = {n.outer_diameter_mm}")
+                _fail(
+                    f"{nut}.flange_diameter_mm",
+                    n.flange_diameter_mm,
+                    f"must be larger than {nut}.outer_diameter_mm = {n.outer_diameter_mm}",
+                )
             if not n.flange_length_mm < n.length_mm:
-                _fail(f"{nut}.flange_length_mm", n.flange_length_mm, f"must be shorter than {nut}.length_mm = {n.length_mm}")
+                _fail(
+                    f"{nut}.flange_length_mm",
+                    n.flange_length_mm,
+                    f"must be shorter than {nut}.length_mm = {n.length_mm}",
+                )
         a, b = n.body_range_mm
         thread = n.turns * n.circuits * sc.lead_mm
         if thread > (b - a) + 1e-9:
-            _fail(f"{nut}.turns", n.turns, f"turns x circuits x lead = {thread:g} mm exceeds the nut body length {b - a:g} mm")
+            _fail(
+                f"{nut}.turns",
+                n.turns,
+                f"turns x circuits x lead = {thread:g} mm exceeds the nut body length {b - a:g} mm",
+            )
         if s.balls_per_nut(nut) < 3:
             _fail("balls.count_per_nut", s.balls_per_nut(nut), "at least 3 balls per nut are needed")
 
     if s.nut1.x_end_mm > s.nut2.x_start_mm + 1e-9:
-        _fail("nut2.x_start_mm", s.nut2.x_start_mm, f"nuts overlapping: nut2 must start at or after nut1's end {s.nut1.x_end_mm:g} mm")
+        _fail(
+            "nut2.x_start_mm",
+            s.nut2.x_start_mm,
+            f"nuts overlapping: nut2 must start at or after nut1's end {s.nut1.x_end_mm:g} mm",
+        )
 
     gap = s.nut2.x_start_mm - s.nut1.x_end_mm
     if s.spacer is not None:
         if gap <= 1e-9:
-            _fail("spacer", "present", f"a spacer needs a gap between the nuts (nut2.x_start_mm - nut1 end = {gap:g} mm)")
+            _fail(
+                "spacer", "present", f"a spacer needs a gap between the nuts (nut2.x_start_mm - nut1 end = {gap:g} mm)"
+            )
         if not s.spacer.bore_diameter_mm > sc.outer_diameter_mm:
-            _fail("spacer.bore_diameter_mm", s.spacer.bore_diameter_mm, f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}")
+            _fail(
+                "spacer.bore_diameter_mm",
+                s.spacer.bore_diameter_mm,
+                f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
+            )
         if not s.spacer.outer_diameter_mm > s.spacer.bore_diameter_mm:
-            _fail("spacer.outer_diameter_mm", s.spacer.outer_diameter_mm, f"must be larger than spacer.bore_diameter_mm = {s.spacer.bore_diameter_mm}")
+            _fail(
+                "spacer.outer_diameter_mm",
+                s.spacer.outer_diameter_mm,
+                f"must be larger than spacer.bore_diameter_mm = {s.spacer.bore_diameter_mm}",
+            )
 
     if s.table is not None:
         t = s.table
         a, b = s.nut1.body_range_mm
         if t.x_start_mm < a - 1e-9 or t.x_start_mm + t.length_mm > b + 1e-9:
-            _fail("table.x_start_mm", t.x_start_mm, f"the table {t.x_start_mm:g}..{t.x_start_mm + t.length_mm:g} mm must lie on nut1's body {a:g}..{b:g} mm")
+            _fail(
+                "table.x_start_mm",
+                t.x_start_mm,
+                f"the table {t.x_start_mm:g}..{t.x_start_mm + t.length_mm:g} mm must lie on nut1's "
+                f"body {a:g}..{b:g} mm",
+            )
         r = 0.5 * s.nut1.outer_diameter_mm
         if not t.bottom_z_mm < -r:
-            _fail("table.bottom_z_mm", t.bottom_z_mm, f"must be below -nut1.outer_diameter_mm/2 = {-r:g} (the table houses nut 1)")
+            _fail(
+                "table.bottom_z_mm",
+                t.bottom_z_mm,
+                f"must be below -nut1.outer_diameter_mm/2 = {-r:g} (the table houses nut 1)",
+            )
         if not t.top_z_mm > r:
             _fail("table.top_z_mm", t.top_z_mm, f"must be above nut1.outer_diameter_mm/2 = {r:g}")
         if not t.width_mm > 2 * r:
             _fail("table.width_mm", t.width_mm, f"must be larger than nut1.outer_diameter_mm = {2 * r:g}")
 
     seat_d = sc.bearing_seat_diameter_mm or sc.outer_diameter_mm
-    for side, seat_len in (("bearing_fixed", sc.bearing_seat_fixed_length_mm), ("bearing_floating", sc.bearing_seat_floating_length_mm)):
+    for side, seat_len in (
+        ("bearing_fixed", sc.bearing_seat_fixed_length_mm),
+        ("bearing_floating", sc.bearing_seat_floating_length_mm),
+    ):
         h = getattr(s, side)
         if h is None:
             continue
         if not h.outer_diameter_mm > seat_d:
-            _fail(f"{side}.outer_diameter_mm", h.outer_diameter_mm, f"must be larger than the bearing seat diameter {seat_d:g} mm")
-        limit = seat_len if sc.bearing_seat_diameter_mm else s.nut1.x_start_mm if side == "bearing_fixed" else L - s.nut2.x_end_mm
+            _fail(
+                f"{side}.outer_diameter_mm",
+                h.outer_diameter_mm,
+                f"must be larger than the bearing seat diameter {seat_d:g} mm",
+            )
+        limit = (
+            seat_len
+            if sc.bearing_seat_diameter_mm
+            else s.nut1.x_start_mm
+            if side == "bearing_fixed"
+            else L - s.nut2.x_end_mm
+        )
         if h.length_mm > limit + 1e-9:
             _fail(f"{side}.length_mm", h.length_mm, f"must not exceed the bearing seat length {limit:g} mm")
 
@@ -145,18 +245,30 @@ def validate(s: Spec) -> Spec:
     if op.friction_torque is not None:
         ft = op.friction_torque
         if len(ft.rpm) != len(ft.torque_Nm) or len(ft.rpm) < 1:
-            _fail("operation.friction_torque.torque_Nm", len(ft.torque_Nm), f"needs one torque per rpm value ({len(ft.rpm)}), at least one")
+            _fail(
+                "operation.friction_torque.torque_Nm",
+                len(ft.torque_Nm),
+                f"needs one torque per rpm value ({len(ft.rpm)}), at least one",
+            )
         if any(b <= a for a, b in zip(ft.rpm, ft.rpm[1:])):
             _fail("operation.friction_torque.rpm", ft.rpm, "must be strictly increasing")
     if op.rpm > 0 and op.friction_torque is None and op.friction_coefficient is None:
-        _fail("operation.friction_coefficient", None, "give operation.friction_torque (curve) or operation.friction_coefficient when rpm > 0")
+        _fail(
+            "operation.friction_coefficient",
+            None,
+            "give operation.friction_torque (curve) or operation.friction_coefficient when rpm > 0",
+        )
     if op.heat_pad_W > 0 and s.table is None:
         _fail("operation.heat_pad_W", op.heat_pad_W, "a heat pad needs a [table]")
 
     for role in ("screw", "nuts", "other"):
         v = getattr(s.thermal.convection, role)
         if isinstance(v, float) and not (v > 0 and math.isfinite(v)):
-            _fail(f"thermal.convection.{role}", v, "a fixed h must be a positive number in W/(m2 K), or a correlation name")
+            _fail(
+                f"thermal.convection.{role}",
+                v,
+                "a fixed h must be a positive number in W/(m2 K), or a correlation name",
+            )
 
     if s.mesh.nut_size_mm > s.mesh.size_mm:
         _fail("mesh.nut_size_mm", s.mesh.nut_size_mm, f"must not exceed mesh.size_mm = {s.mesh.size_mm}")

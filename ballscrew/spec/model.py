@@ -207,9 +207,7 @@ class Loads:
 @dataclass(frozen=True)
 class TemperatureSensor:
     name: str
-    component: str = choice(
-        options=("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating")
-    )
+    component: str = choice(options=("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating"))
     x_mm: float = num()
 
 
@@ -326,8 +324,8 @@ class Spec:
 
     def with_value(self, path: str, value) -> "Spec":
         """A copy with the dotted field ``path`` (``nut1.length_mm``) set to ``value``."""
-        from .load import spec_from_dict
         from ._fields import to_dict
+        from .load import spec_from_dict
 
         data = to_dict(self)
         keys = path.split(".")
