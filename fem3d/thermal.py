@@ -14,7 +14,6 @@ the ambient: :func:`unit_responses` solves once per source and superposes.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from collections.abc import Mapping
@@ -34,7 +33,7 @@ from .tetmesh import TetMesh
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ThermalProblem", "ThermalResult", "UnitResponses", "solve", "unit_responses", "write_heat_balance_json"]
+__all__ = ["ThermalProblem", "ThermalResult", "UnitResponses", "solve", "unit_responses"]
 
 
 class ThermalSolveError(SolveError):
@@ -397,17 +396,3 @@ def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | N
         ok = ok and stats[name].converged
     powers = {s.name: s.power_W for s in op.sources if s.name in responses}
     return UnitResponses(responses, powers, prob.air_C, bool(ok), stats, mesh.n_nodes)
-
-
-# ------------------------------------------------------------------------------ output
-def write_heat_balance_json(path, res: ThermalResult) -> None:
-    """Write ``heat_balance.json`` (DESIGN 4): sources_W, losses_W, relative_mismatch and the
-    solve's outcome (converged, iterations, residual)."""
-    data = dict(res.heat_balance)
-    data["converged"] = bool(res.converged)
-    data["iterations"] = int(res.iterations)
-    data["linear_residual"] = float(res.residual)
-    data["h_W_per_m2K"] = res.h_W_per_m2K
-    with open(path, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, sort_keys=False)
-        fh.write("\n")

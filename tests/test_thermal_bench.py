@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 
 from ballscrew import spec as specmod
+from ballscrew.jsonio import write_json
 from ballscrew.physics import friction as sources
 from fem3d.mesh import mesh_spec
 from fem3d.problem import Face, Source, ThermalProblem, ThermalProblemError, problem_from_spec
-from fem3d.thermal import solve, unit_responses, write_heat_balance_json
+from fem3d.thermal import solve, unit_responses
 from fem3d.vtk import write_temperature_vtu
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml"
@@ -157,8 +158,8 @@ def test_outputs_open_and_round_trip(tmp_path, mesh, result):
     assert int(grid.field_data["nut1"][0]) == mesh.part_index("nut1")
     assert grid.volume == pytest.approx(mesh.tet_volumes_m3().sum(), rel=1e-12)
     js = tmp_path / "heat_balance.json"
-    write_heat_balance_json(js, result)
-    data = json.loads(js.read_text())
+    write_json(js, result.heat_balance)
+    data = json.loads(js.read_text(), parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
     assert {"sources_W", "losses_W", "relative_mismatch"} <= set(data)
     assert data["losses_W"] == pytest.approx(result.heat_balance["losses_W"])
 

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
+
+from ballscrew.jsonio import write_json
 
 from .diagnose import Diagnosis
 from .effects import CATALOGUE
@@ -193,21 +194,8 @@ def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str)
     path.write_text("\n".join(lines), encoding="utf-8")
 
 
-def _clean(o):
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, (np.floating, float)):
-        v = float(o)
-        return v if math.isfinite(v) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    return o
-
-
-def write_json(path: Path, d: Diagnosis) -> None:
-    path.write_text(json.dumps(_clean(d.to_json()), indent=2), encoding="utf-8")
+def write_report_json(path: Path, d: Diagnosis) -> None:
+    write_json(path, d.to_json())
 
 
 def write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
@@ -282,6 +270,6 @@ def write_report(folder: str | Path, d: Diagnosis, campaign: Campaign, spec_name
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     write_markdown(folder / "report.md", d, campaign, spec_name)
-    write_json(folder / "report.json", d)
+    write_report_json(folder / "report.json", d)
     if plots:
         write_plots(folder, d, campaign)

@@ -9,7 +9,6 @@ the folder carries no trace of the effect (the truth goes to a separate file).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ballscrew.errors import SolveError
+from ballscrew.jsonio import write_json
 
 from .effects import effect_inputs
 from .forward import ForwardModel
@@ -192,4 +192,4 @@ def write_synth(out: str | Path, result: SynthResult, truth_file: str | Path | N
     """Write the campaign folder and, separately, the truth."""
     write_campaign(out, result.campaign)
     if truth_file is not None:
-        Path(truth_file).write_text(json.dumps(result.truth, indent=2), encoding="utf-8")
+        write_json(truth_file, result.truth)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ballscrew import spec as spec_mod
+from ballscrew.jsonio import to_jsonable, write_json
 
 from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key
 from .errors import StageError
@@ -134,18 +135,6 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
     return mesh, stored / "assembly.step", stored / "mesh.msh"
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
-
-
 def preload_normal_load_N(s, layout) -> dict:
     """Ball normal loads per nut in the isothermal preload state [N] (F_n of eq. 3.6).
 
@@ -192,14 +181,14 @@ def _stage_thermal(s, mesh, F_n_N: dict, cache: StageCache, force: bool, clock: 
         "linear_residual": float(res.residual),
         "last_change_K": float(res.change_K),
         "timings_s": res.timings_s,
-        "stats": _jsonable(res.stats),
+        "stats": to_jsonable(res.stats),
         "h_W_per_m2K": res.h_W_per_m2K,
     }
 
     def write(folder: Path):
         np.savez_compressed(folder / "field.npz", T_C=res.T_C)
-        (folder / "heat_balance.json").write_text(json.dumps(hb, indent=2))
-        (folder / "info.json").write_text(json.dumps(info, indent=2))
+        write_json(folder / "heat_balance.json", hb)
+        write_json(folder / "info.json", info)
 
     cache.store("thermal", key, write)
     return np.asarray(res.T_C), hb, info
@@ -342,7 +331,7 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
             with clock.stage("outputs"):
                 _wrap("outputs", write_outputs, result, tmp, step_path, msh_path, render)
             summary["timings_s"] = {k: round(v, 4) for k, v in clock.timings.items()}
-            (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
+            write_json(tmp / "summary.json", summary)
         result.out = Path(out)
     return result
 
@@ -362,7 +351,7 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     fvtk.write_temperature_vtu(folder / "temperature.vtu", result.mesh, result.T_C)
     hb = dict(result.heat_balance)
     hb.update({k: result.thermal_info[k] for k in ("converged", "fixed_point_iterations", "linear_residual")})
-    (folder / "heat_balance.json").write_text(json.dumps(_jsonable(hb), indent=2))
+    write_json(folder / "heat_balance.json", hb)
     result.reduced.to_csv(folder / "reduced_temperatures.csv")
     result.reduced.write_vtu(folder / "beam.vtu")
     beam.write_load_displacement_csv(folder / "load_displacement.csv", result.beam)
