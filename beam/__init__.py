@@ -5,7 +5,7 @@ preload found as the reference state with no load; thermal strains from the redu
 external load steps on nut 1.  Knows nothing of gmsh or cadquery: it takes the spec and arrays.
 """
 
-from . import hertz, network1d, thermal1d
+from . import hertz, network1d, sensor, thermal1d  # noqa: F401 (submodules of the API)
 from .csv_io import write_ball_loads_csv, write_load_displacement_csv, write_stiffness_csv
 from .errors import BeamInputError
 from .layout import BeamLayout, layout

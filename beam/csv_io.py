@@ -9,7 +9,7 @@ from .errors import BeamInputError
 from .layout import NUTS
 
 CASES = ("isothermal", "thermal")
-LOAD_DISPLACEMENT_COLUMNS = ("case", "force_N", "displacement_um")
+LOAD_DISPLACEMENT_COLUMNS = ("case", "force_N", "displacement_um", "displacement_ball_centre_um")
 STIFFNESS_COLUMNS = ("case", "force_N", "displacement_um", "secant_N_per_um", "tangent_N_per_um")
 BALL_LOADS_COLUMNS = ("case", "force_N", "nut", "ball", "x_mm", "normal_load_N", "axial_load_N")
 
@@ -43,8 +43,13 @@ def _num(v: float) -> str:
 
 
 def write_load_displacement_csv(path, results) -> Path:
-    """``load_displacement.csv``: case, force_N, displacement_um (one row per load step)."""
-    rows = [(case, _num(f), _num(d)) for case, r in _checked(results) for f, d in zip(r.force_N, r.displacement_um)]
+    """``load_displacement.csv``: case, force_N, displacement_um (the sensor's reading),
+    displacement_ball_centre_um (nut 1 to screw at the centre of its ball zone); one row per load step."""
+    rows = [
+        (case, _num(f), _num(d), _num(c))
+        for case, r in _checked(results)
+        for f, d, c in zip(r.force_N, r.displacement_um, r.displacement_ball_centre_um)
+    ]
     return _write(path, LOAD_DISPLACEMENT_COLUMNS, rows)
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import BeamInputError
+from .sensor import ball_zone_centre_mm, sensor_points_mm
 
 NUTS = ("nut1", "nut2")
 MERGE_TOL_M = 1e-9
@@ -41,7 +42,9 @@ class BeamLayout:
     load_x_m : float
         where the external load enters nut 1 [m]
     sensor_x_m : float
-        where the nut 1 to screw displacement is read [m]
+        where the displacement sensor touches nut 1 [m]
+    sensor_screw_x_m : float
+        where the sensor's fixture sits on the screw [m] (:mod:`beam.sensor`)
     """
 
     nodes_x_m: dict
@@ -50,6 +53,7 @@ class BeamLayout:
     ball_screw_node: dict
     load_x_m: float
     sensor_x_m: float
+    sensor_screw_x_m: float
 
     @property
     def components(self) -> tuple[str, ...]:
@@ -72,17 +76,6 @@ def load_point_mm(spec) -> float:
     if n.has_flange:
         return n.x_start_mm + n.flange_length_mm if n.flange_at == "start" else n.x_end_mm - n.flange_length_mm
     return n.x_start_mm
-
-
-def sensor_point_mm(spec) -> float:
-    """Displacement sensor position on nut 1 [mm]: the spec's, else nut 1's start face."""
-    x = spec.sensors.displacement_x_mm
-    if x is None:
-        return spec.nut1.x_start_mm
-    a, b = spec.part_range_mm("nut1")
-    if not (a - 1e-9 <= x <= b + 1e-9):
-        raise BeamInputError(f"sensors.displacement_x_mm: got {x!r}; allowed: a point on nut 1, {a:g}..{b:g} mm")
-    return x
 
 
 def _stations(points_m: np.ndarray, h_m: float) -> np.ndarray:
@@ -115,8 +108,9 @@ def layout(spec) -> BeamLayout:
     ends_mm += [spec.seat_fixed_end_mm, spec.seat_floating_start_mm]
     for n in NUTS:
         ends_mm += list(getattr(spec, n).body_range_mm)
-    x_load, x_sensor = load_point_mm(spec), sensor_point_mm(spec)
-    ends_mm += [x_load, x_sensor]
+    x_load = load_point_mm(spec)
+    x_sensor, x_screw = sensor_points_mm(spec)
+    ends_mm += [x_load, x_sensor, x_screw, ball_zone_centre_mm(spec)]
     stations = _stations(np.concatenate([1e-3 * np.asarray(ends_mm), balls["nut1"], balls["nut2"]]), h_m)
 
     nodes = {}
@@ -125,7 +119,7 @@ def layout(spec) -> BeamLayout:
         nodes[c] = stations[(stations >= a - MERGE_TOL_M) & (stations <= b + MERGE_TOL_M)]
     ball_node = {n: _index_of(nodes[n], balls[n], f"{n} balls") for n in NUTS}
     ball_screw = {n: _index_of(nodes["screw"], balls[n], f"{n} balls on the screw") for n in NUTS}
-    return BeamLayout(nodes, balls, ball_node, ball_screw, 1e-3 * x_load, 1e-3 * x_sensor)
+    return BeamLayout(nodes, balls, ball_node, ball_screw, 1e-3 * x_load, 1e-3 * x_sensor, 1e-3 * x_screw)
 
 
 def element_midpoints_m(x_m: np.ndarray) -> np.ndarray:

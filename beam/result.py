@@ -25,8 +25,13 @@ class BeamResult:
     reference_iterations : int, Newton iterations of the preload reference state
     thermal_iterations : tuple of int, Newton iterations per thermal increment
     force_N : ndarray (n_steps,), external axial load on nut 1 [N]
-    displacement_um : ndarray (n_steps,), nut 1 minus screw displacement at the sensor, measured
-        from the isothermal preloaded reference state [um]
+    displacement_um : ndarray (n_steps,), the displacement sensor's reading (:mod:`beam.sensor`):
+        nut 1 at its head minus the screw at its fixture's mount, from the isothermal preloaded
+        reference state, with the fixture's thermal growth and the zero offset [um]
+    displacement_ball_centre_um : ndarray (n_steps,), nut 1 minus screw at the centre of nut 1's
+        ball zone, from the same state (no fixture, no offset) [um]
+    sensor : dict, ``nut_x_mm``, ``screw_x_mm`` of the reading and its constant part ``zero_um``
+        (fixture growth plus offset)
     secant_N_per_um : ndarray (n_steps,), (F - F_0) / (delta - delta_0) against the first step
         (NaN at the first step)
     tangent_N_per_um : ndarray (n_steps,), dF / d delta of the converged state (exact, from the
@@ -56,6 +61,8 @@ class BeamResult:
     thermal_iterations: tuple = ()
     force_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
     displacement_um: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    displacement_ball_centre_um: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sensor: dict = field(default_factory=dict)
     secant_N_per_um: np.ndarray = field(default_factory=lambda: np.zeros(0))
     tangent_N_per_um: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ball_x_mm: dict = field(default_factory=dict)

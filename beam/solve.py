@@ -29,6 +29,7 @@ from .layout import NUTS, BeamLayout
 from .layout import layout as make_layout
 from .newton import linear_solve, newton
 from .result import BeamResult
+from .sensor import ball_zone_centre_mm, fixture_growth_um
 from .system import BeamSystem, build_system
 
 log = logging.getLogger(__name__)
@@ -145,6 +146,7 @@ def solve(
     layout: BeamLayout | None = None,
     contact: hertz.BallContact | None = None,
     radial_factor: float | None = None,
+    fixture_dT_K: float = 0.0,
 ) -> BeamResult:
     """Preloaded double nut under an optional temperature field and the spec's load steps.
 
@@ -159,6 +161,9 @@ def solve(
     radial_factor : float, optional
         scale of the radial thermal growth in the ball approach; default 1 when
         ``spec.beam.radial_thermal_growth`` is set, else 0 (the axial model of DESIGN 3.5).
+    fixture_dT_K : float
+        temperature of the displacement sensor's fixture above the reference [K]; its growth
+        enters the reading (:mod:`beam.sensor`).
 
     Returns
     -------
@@ -228,15 +233,18 @@ def solve(
     x_sc = lay.nodes_x_m["screw"]
     o1, os_ = system.offsets["nut1"], system.offsets["screw"]
 
-    def sensor(u_nodes):
-        un = np.interp(lay.sensor_x_m, x_n1, u_nodes[o1 : o1 + len(x_n1)])
-        us = np.interp(lay.sensor_x_m, x_sc, u_nodes[os_ : os_ + len(x_sc)])
+    def sensor(u_nodes, x_screw=lay.sensor_screw_x_m, x_nut=lay.sensor_x_m):
+        un = np.interp(x_nut, x_n1, u_nodes[o1 : o1 + len(x_n1)])
+        us = np.interp(x_screw, x_sc, u_nodes[os_ : os_ + len(x_sc)])
         return un - us
 
     d_ref = sensor(u_ref)
+    x_c = 1e-3 * ball_zone_centre_mm(spec)
+    d_ref_centre = sensor(u_ref, x_c, x_c)
+    zero_um = spec.sensors.displacement.offset_um + fixture_growth_um(spec, fixture_dT_K)
     forces = np.asarray(spec.loads.force_N, dtype=float)
     F_prev = 0.0
-    rec = {"iters": [], "disp": [], "tan": [], "Q": [], "Qax": [], "u": [], "spacer": []}
+    rec = {"iters": [], "disp": [], "centre": [], "tan": [], "Q": [], "Qax": [], "u": [], "spacer": []}
     sp_elems = system.elem_component == "spacer"
     for k, F in enumerate(forces):
         q, out, iters, failed = _march(
@@ -268,6 +276,7 @@ def solve(
         v = system.expand(np.atleast_1d(linear_solve(system.tangent(st.weight), e_load)))
         rec["iters"].append(int(sum(iters)))
         rec["disp"].append(sensor(u) - d_ref)
+        rec["centre"].append(sensor(u, x_c, x_c) - d_ref_centre)
         rec["tan"].append(1.0 / sensor(v))
         rec["Q"].append(st.Q_N)
         rec["Qax"].append(st.axial * st.Q_N)
@@ -293,7 +302,9 @@ def solve(
         reference_iterations=ref.iterations,
         thermal_iterations=tuple(thermal_iters),
         force_N=forces,
-        displacement_um=disp * 1e6,
+        displacement_um=disp * 1e6 + zero_um,
+        displacement_ball_centre_um=np.asarray(rec["centre"]) * 1e6,
+        sensor={"nut_x_mm": lay.sensor_x_m * 1e3, "screw_x_mm": lay.sensor_screw_x_m * 1e3, "zero_um": zero_um},
         secant_N_per_um=secant * 1e-6,
         tangent_N_per_um=np.asarray(rec["tan"]) * 1e-6,
         ball_x_mm={n: lay.ball_x_m[n] * 1e3 for n in NUTS},

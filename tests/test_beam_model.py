@@ -491,7 +491,7 @@ def test_zero_load_shift_sign_follows_the_sensor_side(bench, capsys):
     reference's directions."""
     shifts = {}
     for x in (428.0, 500.0):
-        s = bench.with_value("sensors.displacement_x_mm", x)
+        s = bench.with_value("sensors.displacement.nut_x_mm", x).with_value("sensors.displacement.screw_x_mm", x)
         lay = beam.layout(s)
         shifts[x] = [beam.solve(s, uniform_T(s, lay, {n: 1.0}), lay).displacement_um[0] for n in ("nut1", "nut2")]
     with capsys.disabled():
@@ -565,7 +565,7 @@ def test_csv_writers_columns_and_values(tmp_path, bench, bench_result):
     p2 = write_stiffness_csv(tmp_path / "stiffness.csv", results)
     p3 = write_ball_loads_csv(tmp_path / "ball_loads.csv", results)
     rows = list(csv.DictReader(p1.open()))
-    assert list(rows[0]) == ["case", "force_N", "displacement_um"]
+    assert list(rows[0]) == ["case", "force_N", "displacement_um", "displacement_ball_centre_um"]
     assert len(rows) == 2 * len(bench.loads.force_N)
     assert float(rows[3]["displacement_um"]) == pytest.approx(bench_result.displacement_um[3], rel=1e-15)
     rows = list(csv.DictReader(p2.open()))

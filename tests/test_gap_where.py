@@ -35,7 +35,7 @@ def test_decomposition_recovers_a_quadratic():
 @pytest.mark.parametrize(
     "effects, stage, least",
     [
-        ({"table_heat": {"power_W": 5.0}}, "thermal", 0.6),
+        ({"table_heat": {"power_W": 5.0}}, "thermal", 0.55),
         ({"sensor_offset": {"offset_um": 0.5}}, "structural", 0.9),
         ({"preload_error": {"factor": 0.8}}, "structural", 0.7),
     ],

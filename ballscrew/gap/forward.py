@@ -23,6 +23,7 @@ from ballscrew.errors import InputError
 from ballscrew.physics import friction as fsrc
 from ballscrew.spec.model import FrictionTorqueCurve
 from beam.hertz import nut_axial_constant
+from beam.sensor import sensor_points_mm
 
 from .bench_thermal import build_responses
 from .double_nut import preload_approach_m, solve_double_nut
@@ -119,8 +120,10 @@ class ForwardModel:
                 s = s.with_value(path, v + shift)
             if s.table is not None:
                 s = s.with_value("table.x_start_mm", s.table.x_start_mm + shift)
-            if s.sensors.displacement_x_mm is not None:
-                s = s.with_value("sensors.displacement_x_mm", s.sensors.displacement_x_mm + shift)
+            for key in ("nut_x_mm", "screw_x_mm"):
+                v = getattr(s.sensors.displacement, key)
+                if v is not None:
+                    s = s.with_value(f"sensors.displacement.{key}", v + shift)
         return s
 
     def friction_heat_W(self, t: TestPoint, eff: EffectInputs) -> float:
@@ -201,7 +204,7 @@ class ForwardModel:
         c1 = 0.5 * sum(s.thread_range_mm("nut1")) * mm
         c2 = 0.5 * sum(s.thread_range_mm("nut2")) * mm
         e1, a2 = s.nut1.x_end_mm * mm, s.nut2.x_start_mm * mm
-        xs = (s.sensors.displacement_x_mm if s.sensors.displacement_x_mm is not None else s.nut1.x_start_mm) * mm
+        xs = sensor_points_mm(s)[0] * mm  # the reduced model reads nut and screw at one x
         alpha = {p: s.material_of(p).thermal_expansion_per_K for p in s.parts}
         Tr = self.T_ref_C
 

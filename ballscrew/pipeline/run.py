@@ -19,10 +19,12 @@ import numpy as np
 
 from ballscrew import spec as spec_mod
 from ballscrew.jsonio import to_jsonable, write_json
+from beam import sensor as beam_sensor
 
 from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key
 from .errors import StageError
 from .outdir import atomic_output_dir
+from .sensors import fixture_temperature_C, read_temperatures, write_sensor_csv
 
 log = logging.getLogger(__name__)
 
@@ -46,6 +48,7 @@ class RunResult:
     timings_s: dict = field(default_factory=dict)
     cache_hits: dict = field(default_factory=dict)
     out: Path | None = None
+    sensors: list = field(default_factory=list)  # rows of sensor_temperatures.csv
 
     def profile(self, component: str):
         """(x_mm, T_mean_C) along ``component``."""
@@ -268,6 +271,21 @@ def build_summary(s, mesh, T, hb, info, reduced, results, timings, hits) -> dict
     }
 
 
+def sensor_summary(s, results, readings) -> dict:
+    """The sensors used: the displacement sensor's points and fixture, each temperature sensor's reading."""
+    th = results.get("thermal", results["isothermal"])
+    d = s.sensors.displacement
+    return {
+        "displacement": {
+            **th.sensor,
+            "fixture_length_mm": d.fixture_length_mm,
+            "fixture_temperature": d.fixture_temperature or "air",
+            "ball_centre_x_mm": beam_sensor.ball_zone_centre_mm(s),
+        },
+        "temperature": readings,
+    }
+
+
 # --------------------------------------------------------------------------- API
 def run(
     spec, out: str | Path | None = None, *, cache_dir="default", force: bool = False, progress=None, render: bool = True
@@ -314,18 +332,21 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
     with clock.stage("reduce"):
         nodes = reduction_nodes_m(s, layout, mesh.part_names)
         reduced = _wrap("reduce", reduce_field, mesh.points_m, mesh.tets, T, mesh.tet_part, mesh.part_names, nodes)
+        readings = _wrap("reduce", read_temperatures, s, mesh, T, reduced)
 
     results = {"isothermal": iso}
     if s.loads.thermal:
         with clock.stage("beam"):
             temps = {c: np.asarray(reduced.component(c).T_mean_C) for c in layout.nodes_x_m if c in mesh.part_names}
-            th = _wrap("beam", beam.solve, s, temps, layout=layout)
+            T_fix = fixture_temperature_C(s, readings, part_statistics(mesh, T)[1], s.operation.ambient_C)
+            th = _wrap("beam", beam.solve, s, temps, layout=layout, fixture_dT_K=T_fix - s.operation.ref_temperature_C)
             if not th.converged:
                 raise StageError("beam", f"thermal solve did not converge at {th.failed_step}: {th.message}")
         results["thermal"] = th
 
     summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
-    result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits)
+    summary["sensors"] = sensor_summary(s, results, readings)
+    result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits, sensors=readings)
     if out is not None:
         with atomic_output_dir(out) as tmp:
             with clock.stage("outputs"):
@@ -353,6 +374,7 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     hb.update({k: result.thermal_info[k] for k in ("converged", "fixed_point_iterations", "linear_residual")})
     write_json(folder / "heat_balance.json", hb)
     result.reduced.to_csv(folder / "reduced_temperatures.csv")
+    write_sensor_csv(folder / "sensor_temperatures.csv", result.sensors)
     result.reduced.write_vtu(folder / "beam.vtu")
     beam.write_load_displacement_csv(folder / "load_displacement.csv", result.beam)
     beam.write_stiffness_csv(folder / "stiffness.csv", result.beam)

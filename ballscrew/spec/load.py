@@ -45,6 +45,13 @@ def loads(text: str, name: str = "spec") -> Spec:
 
 def spec_from_dict(data: dict) -> Spec:
     """Validate a spec given as a plain dict (the parsed TOML)."""
+    sensors = data.get("sensors")
+    if isinstance(sensors, dict) and "displacement_x_mm" in sensors:
+        raise SpecError(
+            "sensors.displacement_x_mm",
+            "replaced by the table [sensors.displacement] with nut_x_mm (where the sensor touches nut 1) "
+            "and screw_x_mm (where its fixture sits on the screw)",
+        )
     return validate(from_dict(Spec, data))
 
 
@@ -275,18 +282,44 @@ def validate(s: Spec) -> Spec:
     if len(s.loads.force_N) < 1:
         _fail("loads.force_N", s.loads.force_N, "give at least one load step")
 
-    if s.sensors.displacement_x_mm is not None:
-        x = s.sensors.displacement_x_mm
-        if not (s.nut1.x_start_mm - 1e-9 <= x <= s.nut1.x_end_mm + 1e-9):
-            _fail("sensors.displacement_x_mm", x, f"must lie on nut1, {s.nut1.x_start_mm:g}..{s.nut1.x_end_mm:g} mm")
+    _validate_sensors(s)
+    return s
+
+
+def _validate_sensors(s: Spec) -> None:
+    """The displacement sensor's points lie on nut 1 and the screw; temperature sensors on their parts."""
+    d = s.sensors.displacement
+    if d.nut_x_mm is not None and not (s.nut1.x_start_mm - 1e-9 <= d.nut_x_mm <= s.nut1.x_end_mm + 1e-9):
+        _fail(
+            "sensors.displacement.nut_x_mm",
+            d.nut_x_mm,
+            f"must lie on nut1, {s.nut1.x_start_mm:g}..{s.nut1.x_end_mm:g} mm",
+        )
+    if d.screw_x_mm is not None and not (-1e-9 <= d.screw_x_mm <= s.screw.length_mm + 1e-9):
+        _fail("sensors.displacement.screw_x_mm", d.screw_x_mm, f"must lie on the screw, 0..{s.screw.length_mm:g} mm")
+    if d.fixture_material is not None and d.fixture_material not in s.materials:
+        _fail("sensors.displacement.fixture_material", d.fixture_material, f"allowed: {sorted(s.materials)}")
+    names = [t.name for t in s.sensors.temperature]
+    if d.fixture_temperature is not None and d.fixture_temperature not in names + list(s.parts):
+        _fail(
+            "sensors.displacement.fixture_temperature",
+            d.fixture_temperature,
+            f"allowed: a temperature sensor {names} or a part {list(s.parts)}",
+        )
     for i, t in enumerate(s.sensors.temperature):
+        where = f"sensors.temperature[{i}]"
         if t.component not in s.parts:
-            _fail(f"sensors.temperature[{i}].component", t.component, f"allowed: parts of this spec {list(s.parts)}")
+            _fail(f"{where}.component", t.component, f"allowed: parts of this spec {list(s.parts)}")
         a, b = s.part_range_mm(t.component)
         if not (a - 1e-9 <= t.x_mm <= b + 1e-9):
-            _fail(f"sensors.temperature[{i}].x_mm", t.x_mm, f"must lie on {t.component}, {a:g}..{b:g} mm")
-    names = [t.name for t in s.sensors.temperature]
+            _fail(f"{where}.x_mm", t.x_mm, f"must lie on {t.component}, {a:g}..{b:g} mm")
+        given = [k for k in ("face", "angle_deg", "y_mm") if getattr(t, k) is not None]
+        if len(given) > 1:
+            _fail(f"{where}.{given[1]}", getattr(t, given[1]), f"give one of face, angle_deg or y_mm/z_mm, not {given}")
+        if (t.y_mm is None) != (t.z_mm is None):
+            _fail(f"{where}.y_mm", t.y_mm, "y_mm and z_mm go together")
+        if t.angle_deg is not None and t.component == "table":
+            _fail(f"{where}.angle_deg", t.angle_deg, "the table is a block: use face or y_mm/z_mm")
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
         _fail("sensors.temperature.name", dup, "sensor names must be unique")
-    return s

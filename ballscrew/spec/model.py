@@ -145,6 +145,13 @@ class Operation:
     bearing_heat_fixed_W: float = num(0.0, ge=0)
     bearing_heat_floating_W: float = num(0.0, ge=0)
     heat_pad_W: float = num(0.0, ge=0, doc="heating mat on the table top (reference sec. 6.2)")
+    screw_heat_zone_share: float = num(
+        0.0,
+        ge=0,
+        le=1,
+        doc="share of the screw's friction heat Q_s that follows the time-averaged ball zones over the stroke; "
+        "the rest is uniform over the working band",
+    )
 
     @property
     def ref_temperature_C(self) -> float:
@@ -204,16 +211,56 @@ class Loads:
     thermal: bool = True
 
 
+SENSOR_FACES = ("top", "bottom", "front", "back")
+
+
 @dataclass(frozen=True)
 class TemperatureSensor:
+    """A temperature sensor (a Pt100 glued to a part): a point on the part's surface.
+
+    Its place around the axis is one of ``face`` (the table's or a cylinder's top, bottom, front
+    (-y) or back (+y) surface), ``angle_deg`` (on a cylindrical part's outer surface, 0 at the
+    top, +z, and 90 at +y) or ``y_mm`` and ``z_mm``; with none of them the sensor reads the
+    cross-section mean at ``x_mm`` (what a 1D model gives).
+    """
+
     name: str
     component: str = choice(options=("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating"))
-    x_mm: float = num()
+    x_mm: float = num(ge=-1e4, le=1e5)
+    face: str | None = opt(options=SENSOR_FACES, doc="surface the sensor sits on; absent: angle_deg or y/z")
+    angle_deg: float | None = opt(ge=-360, le=360, doc="around the axis on the outer surface, 0 = top (+z), 90 = +y")
+    y_mm: float | None = opt(ge=-1e4, le=1e4, doc="point on the surface, with z_mm")
+    z_mm: float | None = opt(ge=-1e4, le=1e4, doc="point on the surface, with y_mm")
+
+    @property
+    def is_point(self) -> bool:
+        """The sensor reads a surface point (False: the cross-section mean)."""
+        return self.face is not None or self.angle_deg is not None or self.y_mm is not None
+
+
+@dataclass(frozen=True)
+class DisplacementSensor:
+    """The displacement sensor between nut 1 and the screw (an LVDT on a fixture).
+
+    Its head touches nut 1 at ``nut_x_mm``; its body is held by a fixture mounted on the screw at
+    ``screw_x_mm``.  The reading is u_nut1(nut_x) - u_screw(screw_x) from the preloaded isothermal
+    state, minus the thermal growth of ``fixture_length_mm`` of fixture (reaching from the screw
+    mount toward the nut point) at the temperature of ``fixture_temperature``, plus ``offset_um``.
+    """
+
+    nut_x_mm: float | None = opt(ge=-1e4, le=1e5, doc="where the sensor head touches nut 1; absent: nut 1's start face")
+    screw_x_mm: float | None = opt(ge=-1e4, le=1e5, doc="where the fixture is mounted on the screw; absent: nut_x_mm")
+    offset_um: float = num(0.0, ge=-1000, le=1000, doc="zero offset of the reading")
+    fixture_length_mm: float = num(0.0, ge=0, le=5000, doc="axial fixture length between the mount and the head")
+    fixture_material: str | None = opt(doc="a [materials] name; absent: the screw's material")
+    fixture_temperature: str | None = opt(
+        doc="temperature sensor name or part the fixture follows; absent: the air (ambient)"
+    )
 
 
 @dataclass(frozen=True)
 class Sensors:
-    displacement_x_mm: float | None = opt(doc="where nut 1 to screw displacement is read")
+    displacement: DisplacementSensor = field(default_factory=DisplacementSensor)
     temperature: tuple[TemperatureSensor, ...] = seq(tuple)
 
 

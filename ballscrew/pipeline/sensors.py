@@ -1,0 +1,78 @@
+"""The spec's sensors read on a run's results: temperatures at their surface points, the fixture.
+
+A sensor with a surface place (face, angle or y/z) reads the 3D field at that point
+(:mod:`fem3d.probe`); one without reads the cross-section mean of its part at x (the reduced
+profile), and says so in the ``reads`` column.  The displacement sensor's fixture follows a named
+temperature sensor, a part's volume mean, or the air.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from cad.sensors import sensor_point_mm
+
+COLUMNS = ("sensor", "component", "x_mm", "y_mm", "z_mm", "reads", "T_C")
+POINT, SECTION_MEAN = "surface point", "section mean"
+
+
+def read_temperatures(spec, mesh, T_C: np.ndarray, reduced) -> list[dict]:
+    """One row per temperature sensor of the spec (COLUMNS), in the spec's order."""
+    from fem3d.probe import probe
+
+    sensors = spec.sensors.temperature
+    points = {s.name: sensor_point_mm(spec, s) for s in sensors}
+    at_points = [s for s in sensors if points[s.name] is not None]
+    values = {}
+    if at_points:
+        pr = probe(
+            mesh,
+            1e-3 * np.array([points[s.name] for s in at_points]),
+            [s.component for s in at_points],
+            names=[f"sensors.temperature '{s.name}'" for s in at_points],
+        )
+        values = dict(zip([s.name for s in at_points], pr.values(T_C)))
+    rows = []
+    for s in sensors:
+        p = points[s.name]
+        if p is None:
+            c = reduced.component(s.component)
+            T = float(np.interp(s.x_mm * 1e-3, np.asarray(c.x_m), np.asarray(c.T_mean_C)))
+            y = z = float("nan")
+        else:
+            T, (_, y, z) = float(values[s.name]), p
+        rows.append(
+            {
+                "sensor": s.name,
+                "component": s.component,
+                "x_mm": float(s.x_mm),
+                "y_mm": y,
+                "z_mm": z,
+                "reads": POINT if p is not None else SECTION_MEAN,
+                "T_C": T,
+            }
+        )
+    return rows
+
+
+def fixture_temperature_C(spec, readings: list[dict], T_mean_part_C: dict, air_C: float) -> float:
+    """Temperature of the displacement sensor's fixture: its named sensor, part mean, or the air."""
+    src = spec.sensors.displacement.fixture_temperature
+    if src is None:
+        return air_C
+    by_name = {r["sensor"]: r["T_C"] for r in readings}
+    return float(by_name[src]) if src in by_name else float(T_mean_part_C[src])
+
+
+def write_sensor_csv(path: str | Path, readings: list[dict]) -> Path:
+    """``sensor_temperatures.csv``: sensor, component, x_mm, y_mm, z_mm, reads, T_C."""
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        for r in readings:
+            w.writerow([r[c] if isinstance(r[c], str) else repr(float(r[c])) for c in COLUMNS])
+    return path
