@@ -467,20 +467,22 @@ def unit_responses(lin: LinearNetwork, sources) -> UnitResponses:
     """Solve (K + H) u_s = R_Q(s) / P_s once for all sources (one factorisation).
 
     ``sources`` are LineSource / PointSource with a non-zero ``power_W`` (the response is per
-    watt, so any power gives the same u_s); several entries of one name add up.
+    watt, so any power gives the same u_s).  Several entries of one name form one distributed
+    source: their loads add up and the response is per watt of their total power.
     """
     asm = lin.assembly
-    cols, names = {}, []
+    cols, power, names = {}, {}, []
     for s in sources:
         if s.power_W == 0:
             raise BeamInputError(f"source {s.name!r}: power_W = 0; allowed: non-zero (responses are per watt)")
         if s.name not in cols:
             names.append(s.name)
-            cols[s.name] = np.zeros(asm.n)
-        cols[s.name] = cols[s.name] + asm.source_vector(s) / s.power_W
+            cols[s.name], power[s.name] = np.zeros(asm.n), 0.0
+        cols[s.name] = cols[s.name] + asm.source_vector(s)
+        power[s.name] += float(s.power_W)
     if not names:
         raise BeamInputError("sources: empty; allowed: at least one source")
-    B = np.column_stack([cols[n] for n in names])
+    B = np.column_stack([cols[n] / power[n] for n in names])
     U = spla.splu(lin.operator).solve(B)
     res = np.linalg.norm(lin.operator @ U - B, axis=0) / np.maximum(np.linalg.norm(B, axis=0), 1e-300)
     return UnitResponses(tuple(names), U, lin.to_air_W_per_K, float(res.max()), asm)

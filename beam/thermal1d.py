@@ -136,7 +136,12 @@ def _section_m(spec, part, x_m):
 
 
 def part_network(
-    spec, grid_m, *, nut_screw_conductance_factor: float = 1.0, convection_factor: float = 1.0
+    spec,
+    grid_m,
+    *,
+    nut_screw_conductance_factor: float = 1.0,
+    nut_table_conductance_factor: float = 1.0,
+    convection_factor: float = 1.0,
 ) -> PartNetwork:
     """Bars, convecting faces and thermal connections of the spec's parts on the stations ``grid_m``.
 
@@ -146,8 +151,9 @@ def part_network(
     grid_m : ndarray, shape (n,)
         ascending stations along x [m]; each part's bar takes the stations within its range, so
         the grid must hold every part's ends (and the nut-1 flange's back face, the seat ends).
-    nut_screw_conductance_factor, convection_factor : float
-        multiply h_c and every convection coefficient (effects of DESIGN 5).
+    nut_screw_conductance_factor, nut_table_conductance_factor, convection_factor : float
+        multiply the nut-screw and nut-table contact conductances and every convection
+        coefficient (the diagnosis's operator factors, docs/diagnosis.md).
 
     Returns
     -------
@@ -157,6 +163,7 @@ def part_network(
     """
     for name, v in (
         ("nut_screw_conductance_factor", nut_screw_conductance_factor),
+        ("nut_table_conductance_factor", nut_table_conductance_factor),
         ("convection_factor", convection_factor),
     ):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
@@ -277,8 +284,10 @@ def part_network(
         r_b, r_o = 0.5e-3 * nut.bore_diameter_mm, 0.5e-3 * nut.outer_diameter_mm
         r_eq = math.sqrt(bars["table"].area_m2[0] / math.pi + r_o**2)
         R = _shell_R(_r_mean(r_b, r_o), r_o, k["nut1"]) + _shell_R(r_o, _r_mean(r_o, r_eq), k["table"])
+        h_nt = None
         if th.nut_table_conductance_W_per_m2K is not None:
-            R += 1.0 / (th.nut_table_conductance_W_per_m2K * 2.0 * math.pi * r_o)
+            h_nt = th.nut_table_conductance_W_per_m2K * nut_table_conductance_factor
+            R += 1.0 / (h_nt * 2.0 * math.pi * r_o)
         links.append(Link("table", "nut1", rng["table"][0], rng["table"][1], G_per_m=1.0 / R))
         if nut.has_flange:
             # the flange's back face bonded to the table's end face: axial conduction through half
@@ -291,8 +300,8 @@ def part_network(
             if min(abs(x_fl - rng["table"][0]), abs(x_fl - rng["table"][1])) < 1e-9:
                 ring = _annulus(1e-3 * nut.outer_diameter_mm, 1e-3 * nut.flange_diameter_mm)
                 R_ax = 0.5e-3 * nut.flange_length_mm / (k["nut1"] * ring)
-                if th.nut_table_conductance_W_per_m2K is not None:
-                    R_ax += 1.0 / (th.nut_table_conductance_W_per_m2K * ring)
+                if h_nt is not None:
+                    R_ax += 1.0 / (h_nt * ring)
                 links.append(Link("table", "nut1", x_fl, G_point=1.0 / R_ax))
     if spec.spacer is not None:
         pairs = (("nut1", rng["spacer"][0]), ("nut2", rng["spacer"][1]))
@@ -321,6 +330,7 @@ def part_network(
     places = {f"{n}_raceway": (n, rng[n][0], rng[n][1]) for n in NUTS}
     band = 1e-3 * np.asarray(spec.working_band_mm)
     places["screw_band"] = ("screw", band[0], band[1])
+    places["screw_zones"] = ("screw", band[0], band[1])
     if spec.table is not None:
         places["heat_pad"] = ("table", rng["table"][0], rng["table"][1])
     a, b = rng["table"] if spec.table is not None else 1e-3 * np.asarray(spec.nut1.body_range_mm)
@@ -341,16 +351,41 @@ def part_network(
     return PartNetwork(bars, tuple(faces), tuple(links), places)
 
 
+def _line_sources(spec, net: PartNetwork, powers: dict, nut_share) -> list:
+    """The named sources of :func:`ballscrew.physics.friction.heat_sources_W` on the bars.
+
+    Each is spread uniformly over its place but ``screw_zones``, which follows
+    :func:`~ballscrew.physics.friction.screw_zone_density_per_m` cell by cell."""
+    out = []
+    for name, P in powers.items():
+        if P == 0.0:
+            continue
+        if name not in net.places:
+            raise BeamInputError(f"heat source {name!r}: {P} W but the assembly has no place for it")
+        bar, a, b = net.places[name]
+        if name != "screw_zones":
+            out.append(LineSource(name, bar, a, b, P))
+            continue
+        x = net.bars[bar].x_m
+        x = x[(x >= a - 1e-12) & (x <= b + 1e-12)]
+        frac = np.array([
+            np.trapezoid(fsrc.screw_zone_density_per_m(spec, s, nut_share), s)
+            for s in (np.linspace(x0, x1, 17) for x0, x1 in zip(x[:-1], x[1:]))
+        ])  # fmt: skip
+        frac /= frac.sum()  # the cells' quadrature of the kinked density: all of P goes in
+        out += [LineSource(name, bar, x0, x1, P * f) for x0, x1, f in zip(x[:-1], x[1:], frac) if f > 0]
+    return out
+
+
 def solve(
     spec,
     layout: BeamLayout | None = None,
     ball_normal_load_N=None,
     *,
-    heat_partition_nut: float | None = None,
+    sources_W: dict | None = None,
     nut_screw_conductance_factor: float = 1.0,
+    nut_table_conductance_factor: float = 1.0,
     convection_factor: float = 1.0,
-    table_heat_W: float = 0.0,
-    bearing_heat_W: float = 0.0,
     ambient_offset_K: float = 0.0,
 ) -> Thermal1DResult:
     """Steady 1D temperatures of the spec's parts at the beam layout nodes.
@@ -361,67 +396,37 @@ def solve(
     layout : BeamLayout, optional (default ``beam.layout(spec)``)
     ball_normal_load_N : mapping nut -> ball normal loads [N], optional
         for F_n in eq. 3.6 and the nuts' heat shares; None uses the preload state
-    heat_partition_nut, nut_screw_conductance_factor, convection_factor, table_heat_W,
-    bearing_heat_W, ambient_offset_K :
-        the thermal effects of the gap diagnosis (DESIGN 5), same meaning as in
+    sources_W : mapping source name -> W, optional
+        the named sources (default :func:`ballscrew.physics.friction.heat_sources_W` of the spec)
+    nut_screw_conductance_factor, nut_table_conductance_factor, convection_factor, ambient_offset_K :
+        the operator factors and the air offset of the gap diagnosis, same meaning as in
         :class:`fem3d.problem.ThermalProblem`; neutral values leave the spec's model.
     """
-    for name, v, lo in (
-        ("nut_screw_conductance_factor", nut_screw_conductance_factor, 0.0),
-        ("convection_factor", convection_factor, 0.0),
-        ("table_heat_W", table_heat_W, 0.0),
-        ("bearing_heat_W", bearing_heat_W, 0.0),
-    ):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= lo):
-            raise BeamInputError(f"{name}: got {v!r}; allowed: a finite number >= {lo}")
     if not (isinstance(ambient_offset_K, (int, float)) and math.isfinite(ambient_offset_K)):
         raise BeamInputError(f"ambient_offset_K: got {ambient_offset_K!r}; allowed: a finite number")
-    share_nut = spec.operation.heat_partition_nut if heat_partition_nut is None else heat_partition_nut
-    if not (isinstance(share_nut, (int, float)) and 0.0 <= share_nut <= 1.0):
-        raise BeamInputError(f"heat_partition_nut: got {share_nut!r}; allowed: 0..1")
-
     lay = layout if layout is not None else make_layout(spec)
     T_air = spec.operation.ambient_C + ambient_offset_K
     net = part_network(
         spec,
         _grid(spec, lay),
         nut_screw_conductance_factor=nut_screw_conductance_factor,
+        nut_table_conductance_factor=nut_table_conductance_factor,
         convection_factor=convection_factor,
     )
-    th, bars, parts, pl = spec.thermal, net.bars, list(net.bars), net.places
-    sources = []
-    # ---------------------------------------------------------------- sources
-    Q_ns, share = fsrc.friction_heat_W(spec, ball_normal_load_N)
-    Q_n = share_nut * Q_ns
-    for n in NUTS:
-        sources.append(LineSource(f"{n}_raceway", *pl[f"{n}_raceway"], Q_n * share[n]))
-    sources.append(LineSource("screw_band", *pl["screw_band"], Q_ns - Q_n))
-    if spec.operation.heat_pad_W > 0:
-        if spec.table is None:
-            raise BeamInputError("operation.heat_pad_W: > 0 without a table; allowed: 0 unless the spec has a table")
-        sources.append(LineSource("heat_pad", *pl["heat_pad"], spec.operation.heat_pad_W))
-    if table_heat_W > 0:
-        sources.append(LineSource("table_heat", *pl["table_heat"], table_heat_W))
-    for bname, own in (
-        ("bearing_fixed", spec.operation.bearing_heat_fixed_W),
-        ("bearing_floating", spec.operation.bearing_heat_floating_W),
-    ):
-        P = own + 0.5 * bearing_heat_W
-        if P > 0:
-            sources.append(LineSource(bname, *pl[bname], P))
-
+    powers = fsrc.heat_sources_W(spec, ball_normal_load_N) if sources_W is None else dict(sources_W)
+    share = fsrc.friction_heat_W(spec, ball_normal_load_N)[1] if spec.operation.rpm > 0 else None
     res = solve_network(
-        list(bars.values()),
+        list(net.bars.values()),
         net.faces,
         net.links,
-        sources,
+        _line_sources(spec, net, powers, share),
         T_air_C=T_air,
         h_rad=lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air),
-        tol_K=th.tolerance_K,
-        max_iterations=th.max_iterations,
+        tol_K=spec.thermal.tolerance_K,
+        max_iterations=spec.thermal.max_iterations,
     )
     fields, temps = {}, {}
-    for p in parts:
+    for p in net.bars:
         x_p, T_p = res.x_m[p], res.T_C[p]
         if p in lay.nodes_x_m:
             xl = lay.nodes_x_m[p]
@@ -435,3 +440,71 @@ def solve(
             "1D thermal: h fixed point not converged after %d iterations (change %.3g K)", res.iterations, res.change_K
         )
     return Thermal1DResult(res.converged, res.iterations, res.change_K, fields, temps, balance)
+
+
+@dataclass(frozen=True)
+class Thermal1DResponses:
+    """The 1D model with h frozen at a solved state: T = T_air + sum_s P_s u_s (superposition).
+
+    Attributes
+    ----------
+    responses : :class:`beam.network1d.UnitResponses` (rise per watt of each named source)
+    x_m : dict part -> node positions of its bar [m]
+    layout : the beam layout the beam components are read at
+    converged : the fixed point that froze h converged
+    """
+
+    responses: object
+    x_m: dict
+    layout: BeamLayout
+    converged: bool
+
+    def fields(self, sources_W: dict, air_C: float) -> dict:
+        """part -> (x_m, T_C): beam components at the layout nodes, other parts at their bar nodes."""
+        names = self.responses.names
+        T = self.responses.field({n: P for n, P in sources_W.items() if n in names and P != 0.0}, air_C)
+        out = {}
+        for p, x in self.x_m.items():
+            if p in self.layout.nodes_x_m:
+                xl = self.layout.nodes_x_m[p]
+                out[p] = (xl, np.interp(xl, x, T[p]))
+            else:
+                out[p] = (x, T[p])
+        return out
+
+
+def unit_responses(
+    spec,
+    layout: BeamLayout | None = None,
+    *,
+    nut_screw_conductance_factor: float = 1.0,
+    nut_table_conductance_factor: float = 1.0,
+    convection_factor: float = 1.0,
+) -> Thermal1DResponses:
+    """Unit responses of every named source of :data:`ballscrew.physics.friction.SOURCE_NAMES`
+    with h frozen at the spec's own operating point (solved with the given operator factors), as
+    the 3D model's :func:`fem3d.thermal.unit_responses`: exact at that point, the linearisation
+    about it elsewhere."""
+    from .network1d import assemble, linear_operator
+    from .network1d import unit_responses as network_responses
+
+    lay = layout if layout is not None else make_layout(spec)
+    factors = dict(
+        nut_screw_conductance_factor=nut_screw_conductance_factor,
+        nut_table_conductance_factor=nut_table_conductance_factor,
+        convection_factor=convection_factor,
+    )
+    state = solve(spec, lay, **factors)
+    net = part_network(spec, _grid(spec, lay), **factors)
+    asm = assemble(list(net.bars.values()), net.faces, net.links)
+    T = np.empty(asm.n)
+    for p in net.bars:
+        x_state, T_state = state.fields[p]
+        T[asm.bar_dofs(p)] = np.interp(net.bars[p].x_m, x_state, T_state)
+    T_air = spec.operation.ambient_C
+    lin = linear_operator(asm, state_C=T, h_rad=lambda Ts: conv.h_radiation_W_per_m2K(1.0, Ts, T_air))
+    share = fsrc.friction_heat_W(spec)[1] if spec.operation.rpm > 0 else None
+    unit = _line_sources(spec, net, {n: 1.0 for n in fsrc.SOURCE_NAMES if n in net.places}, share)
+    return Thermal1DResponses(
+        network_responses(lin, unit), {p: b.x_m for p, b in net.bars.items()}, lay, state.converged
+    )

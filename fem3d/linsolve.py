@@ -1,8 +1,11 @@
-"""Preconditioned conjugate gradients with a smoothed-aggregation AMG hierarchy (pyamg).
+"""Preconditioned conjugate gradients: smoothed-aggregation AMG (pyamg) or a sparse LU (SuperLU).
 
-DESIGN 3.3 measured pyamg's smoothed aggregation CG as the fastest solver for these P1 systems.
-The hierarchy is built once; later solves with a slightly changed matrix (new film coefficients
-in the fixed-point loop) keep it as a preconditioner, which only costs iterations.
+On large meshes pyamg's smoothed aggregation CG is the fastest solver for these P1 systems
+(measured: it beats NGSolve's h1amg; SuperLU needs minutes at 300k nodes).  On small ones (the
+diagnosis's coarse mesh, about 8k nodes) a sparse LU costs 0.3 s and then solves every right-hand
+side directly, five to ten times faster than AMG-CG per unit response.  :func:`make_solver`
+picks by size.  Either preconditioner is built once; later solves with a slightly changed matrix
+(new film coefficients in the fixed-point loop) keep it, which only costs CG iterations.
 
 CG (Saad, *Iterative Methods for Sparse Linear Systems*, alg. 9.1) and the V-cycle are written
 out here rather than taken from ``scipy.sparse.linalg.cg`` and ``aspreconditioner``: those spend
@@ -33,6 +36,45 @@ class LinearSolveStats:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.einsum("i,i->", a, b))
+
+
+#: below this many unknowns the sparse LU is cheaper than the AMG hierarchy (measured on the bench mesh)
+DIRECT_MAX_NODES = 15000
+
+
+def pcg(A, b, precondition, x0=None, rtol: float = 1e-9, maxiter: int = 2000) -> tuple[np.ndarray, LinearSolveStats]:
+    """Solve A x = b to ||b - A x|| <= rtol ||b|| by CG with ``precondition(r)`` (SPD); x (N,) and stats."""
+    A = sp.csr_matrix(A)
+    bnorm = np.sqrt(_dot(b, b))
+    if bnorm == 0.0:
+        return np.zeros_like(b), LinearSolveStats(True, 0, 0.0)
+    x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
+    r = b - A @ x
+    target = rtol * bnorm
+    it = 0
+    if np.sqrt(_dot(r, r)) > target:
+        z = precondition(r)
+        p = z.copy()
+        rz = _dot(r, z)
+        for it in range(1, maxiter + 1):
+            Ap = A @ p
+            alpha = rz / _dot(p, Ap)
+            x += alpha * p
+            r -= alpha * Ap
+            if np.sqrt(_dot(r, r)) <= target:
+                break
+            z = precondition(r)
+            rz_new = _dot(r, z)
+            p *= rz_new / rz
+            p += z
+            rz = rz_new
+    true_r = b - A @ x
+    residual = np.sqrt(_dot(true_r, true_r)) / bnorm
+    # the recursive residual can drift from the true one; judge by the true residual
+    converged = residual <= 10.0 * rtol
+    if not converged:
+        log.warning("preconditioned CG stopped after %d iterations, relative residual %.3e", it, residual)
+    return x, LinearSolveStats(bool(converged), it, float(residual))
 
 
 class AMGCG:
@@ -67,38 +109,34 @@ class AMGCG:
         """One V-cycle applied to ``r`` (N,)."""
         return self._vcycle(0, r)
 
-    def solve(
-        self, A: sp.spmatrix, b: np.ndarray, x0: np.ndarray | None = None, rtol: float = 1e-9, maxiter: int = 2000
-    ) -> tuple[np.ndarray, LinearSolveStats]:
+    def solve(self, A, b: np.ndarray, x0=None, rtol: float = 1e-9, maxiter: int = 2000):
         """Solve A x = b to ||b - A x|| <= rtol ||b||; returns x (N,) and the solve's statistics."""
-        A = sp.csr_matrix(A)
-        bnorm = np.sqrt(_dot(b, b))
-        if bnorm == 0.0:
-            return np.zeros_like(b), LinearSolveStats(True, 0, 0.0)
-        x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
-        r = b - A @ x
-        target = rtol * bnorm
-        it = 0
-        if np.sqrt(_dot(r, r)) > target:
-            z = self.precondition(r)
-            p = z.copy()
-            rz = _dot(r, z)
-            for it in range(1, maxiter + 1):
-                Ap = A @ p
-                alpha = rz / _dot(p, Ap)
-                x += alpha * p
-                r -= alpha * Ap
-                if np.sqrt(_dot(r, r)) <= target:
-                    break
-                z = self.precondition(r)
-                rz_new = _dot(r, z)
-                p *= rz_new / rz
-                p += z
-                rz = rz_new
-        true_r = b - A @ x
-        residual = np.sqrt(_dot(true_r, true_r)) / bnorm
-        # the recursive residual can drift from the true one; judge by the true residual
-        converged = residual <= 10.0 * rtol
-        if not converged:
-            log.warning("AMG-CG stopped after %d iterations, relative residual %.3e", it, residual)
-        return x, LinearSolveStats(bool(converged), it, float(residual))
+        return pcg(A, b, self.precondition, x0, rtol, maxiter)
+
+    @property
+    def levels(self) -> int:
+        return len(self.hierarchy.levels)
+
+
+class LUCG:
+    """CG preconditioned by a sparse LU (SuperLU) of ``A``: one iteration for A
+    itself, a few for a nearby matrix."""
+
+    def __init__(self, A: sp.spmatrix):
+        from scipy.sparse.linalg import splu
+
+        # symmetric minimum-degree ordering on A + A^T with diagonal pivots: the SPD structure,
+        # two thirds of COLAMD's fill on the bench mesh
+        self.lu = splu(
+            sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+        )
+
+    def solve(self, A, b: np.ndarray, x0=None, rtol: float = 1e-9, maxiter: int = 2000):
+        return pcg(A, b, self.lu.solve, x0, rtol, maxiter)
+
+    levels = 1
+
+
+def make_solver(A: sp.spmatrix):
+    """The faster preconditioned CG for a matrix of this size (:data:`DIRECT_MAX_NODES`)."""
+    return LUCG(A) if A.shape[0] <= DIRECT_MAX_NODES else AMGCG(A)

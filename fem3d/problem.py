@@ -1,24 +1,25 @@
 """The steady thermal problem as frozen data: conductivities, faces, contacts, named sources.
 
-A :class:`ThermalProblem` says everything the solver needs besides the mesh.  The effects the gap
-diagnosis fits (DESIGN 5) are plain fields, each one ``dataclasses.replace`` away:
+A :class:`ThermalProblem` says everything the solver needs besides the mesh.  Its sources are the
+named sources of :func:`ballscrew.physics.friction.heat_sources_W` placed on the mesh's roles;
+the factors the gap diagnosis varies on the operator are plain fields, each one
+``dataclasses.replace`` away:
 
-=========================  ===========================================================
-``heat_partition_nut``      nut share Q_n / Q_ns of the friction heat (eq. 3.4)
-``nut_screw_conductance_factor``  factor on every nut-screw contact conductance
-``convection_factor``       factor on every convection coefficient (not on radiation)
-``table_heat_W``            extra heat into nut 1 through the table (on ``table_heat_role``)
-``bearing_heat_W``          extra bearing heat, shared equally by the support bearings
-``ambient_offset_K``        true air temperature minus ``ambient_C``
-=========================  ===========================================================
+=================================  ===================================================
+``nut_screw_conductance_factor``    factor on every nut-screw contact conductance
+``nut_table_conductance_factor``    factor on the nut-table contact conductance
+``convection_factor``               factor on every convection coefficient (not on radiation)
+``ambient_offset_K``                true air temperature minus ``ambient_C``
+=================================  ===================================================
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from ballscrew.errors import InputError
 from ballscrew.physics import friction as _src
@@ -72,13 +73,15 @@ class Face:
 
 @dataclass(frozen=True)
 class Source:
-    """A named heat source of total power ``power_W``: uniform flux on ``role`` or uniform
-    generation in ``part`` (exactly one of them)."""
+    """A named heat source of total power ``power_W``: a flux on ``role`` or uniform generation
+    in ``part`` (exactly one of them).  The flux is uniform, or with ``axial_profile``
+    ((x_m, ...), (weight, ...)) proportional to the weight interpolated at each facet's x."""
 
     name: str
     power_W: float
     role: str | None = None
     part: str | None = None
+    axial_profile: tuple | None = None
 
     def __post_init__(self):
         if (self.role is None) == (self.part is None):
@@ -86,6 +89,12 @@ class Source:
                 f"source {self.name!r}: role={self.role!r}, part={self.part!r}; allowed: exactly one of them"
             )
         _check_finite(f"source {self.name!r}: power_W", self.power_W, ge=0.0)
+        if self.axial_profile is not None:
+            x, w = self.axial_profile
+            if self.role is None or len(x) != len(w) or len(x) < 2 or min(w) < 0 or max(w) <= 0:
+                raise ThermalProblemError(
+                    f"source {self.name!r}: axial_profile; allowed: on a role, >= 2 ascending x with weights >= 0"
+                )
 
 
 @dataclass(frozen=True)
@@ -104,29 +113,6 @@ class ContactPair:
 
 
 @dataclass(frozen=True)
-class FrictionHeat:
-    """Friction heat Q_ns of the nut-screw coupling and where it goes (reference eq. 3.4).
-
-    ``nut_raceways`` holds (source name, role, share of Q_n); the shares sum to 1 (proportional
-    to the nuts' ball normal loads).  Q_s = (1 - partition) Q_ns goes to ``screw_role``.
-    """
-
-    total_W: float
-    nut_raceways: tuple[tuple[str, str, float], ...] = (
-        ("nut1_raceway", "nut1_bore", 0.5),
-        ("nut2_raceway", "nut2_bore", 0.5),
-    )
-    screw_name: str = "screw_band"
-    screw_role: str = "screw_band"
-
-    def __post_init__(self):
-        _check_finite("friction.total_W", self.total_W, ge=0.0)
-        shares = [s for _, _, s in self.nut_raceways]
-        if self.nut_raceways and (min(shares) < 0 or abs(sum(shares) - 1.0) > 1e-12):
-            raise ThermalProblemError(f"friction.nut_raceways shares: {shares}; allowed: >= 0, summing to 1")
-
-
-@dataclass(frozen=True)
 class ThermalProblem:
     """Everything of the steady heat problem except the mesh.
 
@@ -135,9 +121,8 @@ class ThermalProblem:
     conductivity_W_per_mK : mapping part -> k [W/(m K)], one entry per mesh part.
     faces : convective / radiating faces.
     ambient_C : logged air temperature [C].
-    sources : fixed named sources (heat pad, spec bearing heat, test sources).
+    sources : the named heat sources, one per name.
     contacts : contact conductances, each matched to a mesh interface by its roles.
-    friction : the nut-screw friction heat, or None.
     spec : the spec, needed only when a face uses a correlation.
     max_iterations, tolerance_K : the fixed point of h(T_s) stops when the largest nodal change is
         below ``tolerance_K``.
@@ -149,14 +134,9 @@ class ThermalProblem:
     ambient_C: float
     sources: tuple[Source, ...] = ()
     contacts: tuple[ContactPair, ...] = ()
-    friction: FrictionHeat | None = None
-    heat_partition_nut: float = 0.5
     nut_screw_conductance_factor: float = 1.0
+    nut_table_conductance_factor: float = 1.0
     convection_factor: float = 1.0
-    table_heat_W: float = 0.0
-    table_heat_role: str | None = None
-    bearing_heat_W: float = 0.0
-    bearing_roles: tuple[str, str] | None = None
     ambient_offset_K: float = 0.0
     spec: object | None = field(default=None, repr=False, compare=False)
     max_iterations: int = 30
@@ -167,20 +147,17 @@ class ThermalProblem:
         for part, k in self.conductivity_W_per_mK.items():
             _check_finite(f"conductivity_W_per_mK[{part!r}]", k, ge=1e-12)
         _check_finite("ambient_C", self.ambient_C, ge=-273.15)
-        _check_finite("heat_partition_nut", self.heat_partition_nut, ge=0.0, le=1.0)
         _check_finite("nut_screw_conductance_factor", self.nut_screw_conductance_factor, ge=0.0)
+        _check_finite("nut_table_conductance_factor", self.nut_table_conductance_factor, ge=0.0)
         _check_finite("convection_factor", self.convection_factor, ge=0.0)
-        _check_finite("table_heat_W", self.table_heat_W, ge=0.0)
-        _check_finite("bearing_heat_W", self.bearing_heat_W, ge=0.0)
         _check_finite("ambient_offset_K", self.ambient_offset_K, ge=-100.0, le=100.0)
         _check_finite("tolerance_K", self.tolerance_K, ge=1e-14)
         _check_finite("linear_rtol", self.linear_rtol, ge=1e-16, le=1e-3)
         if not isinstance(self.max_iterations, int) or self.max_iterations < 1:
             raise ThermalProblemError(f"max_iterations: {self.max_iterations!r}; allowed: an integer >= 1")
-        if self.table_heat_W > 0 and self.table_heat_role is None:
-            raise ThermalProblemError("table_heat_W > 0 needs table_heat_role; allowed: a face role of nut 1")
-        if self.bearing_heat_W > 0 and self.bearing_roles is None:
-            raise ThermalProblemError("bearing_heat_W > 0 needs bearing_roles; allowed: two face roles")
+        names = [s.name for s in self.sources]
+        if len(set(names)) != len(names):
+            raise ThermalProblemError(f"sources: names {names}; allowed: one source per name")
         if any(f.h_W_per_m2K is None for f in self.faces) and self.spec is None:
             raise ThermalProblemError("faces use correlations but spec is None; allowed: a spec, or fixed h")
 
@@ -195,36 +172,14 @@ class ThermalProblem:
         return all(f.h_W_per_m2K is not None and f.emissivity == 0.0 for f in self.faces)
 
     def named_sources(self) -> tuple[Source, ...]:
-        """All sources with their powers, merged by name (zero-power ones kept for unit responses)."""
-        out: dict[str, Source] = {}
+        """All sources (zero-power ones kept: their unit responses serve superposition)."""
+        return tuple(self.sources)
 
-        def add(s: Source) -> None:
-            if s.name in out:
-                old = out[s.name]
-                if (old.role, old.part) != (s.role, s.part):
-                    raise ThermalProblemError(
-                        f"source {s.name!r}: on {s.role or s.part!r} and on {old.role or old.part!r}; "
-                        "allowed: one place per name"
-                    )
-                s = dataclasses.replace(old, power_W=old.power_W + s.power_W)
-            out[s.name] = s
-
-        for s in self.sources:
-            add(s)
-        if self.friction is not None:
-            Qn = self.heat_partition_nut * self.friction.total_W
-            for name, role, share in self.friction.nut_raceways:
-                add(Source(name, Qn * share, role=role))
-            add(Source(self.friction.screw_name, self.friction.total_W - Qn, role=self.friction.screw_role))
-        if self.table_heat_role is not None:
-            add(Source("table_heat", self.table_heat_W, role=self.table_heat_role))
-        if self.bearing_roles is not None:
-            present = [
-                (n, r) for n, r in zip(("bearing_fixed", "bearing_floating"), self.bearing_roles) if r is not None
-            ]
-            for name, role in present:
-                add(Source(name, self.bearing_heat_W / len(present), role=role))
-        return tuple(out.values())
+    def contact_factor(self, kind: str) -> float:
+        """The factor of the diagnosis on a contact conductance of ``kind``."""
+        return {"nut_screw": self.nut_screw_conductance_factor, "nut_table": self.nut_table_conductance_factor}.get(
+            kind, 1.0
+        )
 
 
 # --------------------------------------------------------------------------------- from a spec
@@ -274,7 +229,37 @@ def _contact_for(spec, outer: str, inner: str) -> ContactPair:
     raise ThermalProblemError(f"mesh interface {outer!r}/{inner!r}: no conductance in the spec for this pair")
 
 
-def problem_from_spec(spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, object] | None = None) -> ThermalProblem:
+def source_roles(mesh: TetMesh) -> dict[str, str | None]:
+    """Where each named source of :data:`ballscrew.physics.friction.SOURCE_NAMES` enters the mesh.
+
+    The friction heat on the nut bores and the screw's working band, the bearings' heat at their
+    seats (the housing side of the pair), the heat mat on the table's top face, the heat through
+    the table into nut 1 on their interface (nut 1's outer face without a table).  None: the
+    assembly has no such place.
+    """
+    return {
+        "nut1_raceway": _first_role(mesh, "nut1_bore"),
+        "nut2_raceway": _first_role(mesh, "nut2_bore"),
+        "screw_band": _first_role(mesh, "screw_band"),
+        "screw_zones": _first_role(mesh, "screw_band"),
+        "bearing_fixed": _first_role(mesh, "bearing_fixed__screw", "screw__bearing_fixed"),
+        "bearing_floating": _first_role(mesh, "bearing_floating__screw", "screw__bearing_floating"),
+        "heat_pad": _first_role(mesh, "table_top"),
+        "table_heat": _first_role(mesh, "nut1__table", "table__nut1", "nut1_air"),
+    }
+
+
+def _zone_profile(spec, share: Mapping[str, float]) -> tuple:
+    """(x_m, weight) of the screw's ball-zone heat on 0.5 mm stations over the working band."""
+    a, b = (1e-3 * v for v in spec.working_band_mm)
+    x = np.linspace(a, b, max(3, int(round((b - a) / 5e-4)) + 1))
+    w = _src.screw_zone_density_per_m(spec, x, share)
+    return (tuple(x), tuple(w))
+
+
+def problem_from_spec(
+    spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, object] | None = None, sources_W: Mapping | None = None
+) -> ThermalProblem:
     """The thermal problem of ``spec`` on ``mesh`` (roles as in :mod:`fem3d.tetmesh`).
 
     Parameters
@@ -284,6 +269,9 @@ def problem_from_spec(spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, obje
         mesh of the spec's assembly (``fem3d.mesh.mesh_spec``).
     ball_normal_load_N : mapping nut -> ball normal loads [N], optional
         from the beam model; None uses the preload state (F_pre / (sin alpha cos phi) per nut).
+    sources_W : mapping source name -> W, optional
+        the powers of the named sources (default :func:`ballscrew.physics.friction.heat_sources_W`
+        of the spec); names absent are 0 W.
 
     Returns
     -------
@@ -296,44 +284,29 @@ def problem_from_spec(spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, obje
     if not faces:
         raise ThermalProblemError("mesh: no '{part}_air' face role; allowed: a mesh with convective faces")
     contacts = tuple(_contact_for(spec, i.outer_role, i.inner_role) for i in mesh.interfaces)
-
-    Q_ns, share = _src.friction_heat_W(spec, ball_normal_load_N)
     for role in ("nut1_bore", "nut2_bore", "screw_band"):
         if role not in mesh.facets:
             raise ThermalProblemError(f"mesh: face role {role!r} missing; allowed: a mesh of the spec's assembly")
-    friction = FrictionHeat(
-        Q_ns,
-        nut_raceways=(("nut1_raceway", "nut1_bore", share["nut1"]), ("nut2_raceway", "nut2_bore", share["nut2"])),
-    )
-
-    op = spec.operation
-    fixed: list[Source] = []
-    if "table_top" in mesh.facets:
-        fixed.append(Source("heat_pad", op.heat_pad_W, role="table_top"))
-    elif op.heat_pad_W > 0:
-        raise ThermalProblemError(f"operation.heat_pad_W: {op.heat_pad_W}; allowed: 0 without a table_top face")
-    bearing_roles = []
-    for name, power in (("bearing_fixed", op.bearing_heat_fixed_W), ("bearing_floating", op.bearing_heat_floating_W)):
-        # heat of the bearing enters at its seat: the housing side of the pair if it exists
-        role = _first_role(mesh, f"{name}__screw", f"screw__{name}")
-        if role is None and power > 0:
-            raise ThermalProblemError(
-                f"operation.{name.replace('bearing', 'bearing_heat')}_W: {power}; allowed: 0 without a {name} part"
-            )
-        if role is not None:
-            fixed.append(Source(name, power, role=role))
-        bearing_roles.append(role)
-
+    powers = _src.heat_sources_W(spec, ball_normal_load_N) if sources_W is None else dict(sources_W)
+    unknown = sorted(set(powers) - set(_src.SOURCE_NAMES))
+    if unknown:
+        raise ThermalProblemError(f"sources_W: {unknown} unknown; allowed: {list(_src.SOURCE_NAMES)}")
+    _, share = _src.friction_heat_W(spec, ball_normal_load_N) if spec.operation.rpm > 0 else (0.0, None)
+    sources = []
+    for name, role in source_roles(mesh).items():
+        P = float(powers.get(name, 0.0))
+        if role is None:
+            if P > 0:
+                raise ThermalProblemError(f"heat source {name!r}: {P} W but the assembly has no place for it")
+            continue
+        profile = _zone_profile(spec, share) if name == "screw_zones" else None
+        sources.append(Source(name, P, role=role, axial_profile=profile))
     return ThermalProblem(
         conductivity_W_per_mK=conductivity,
         faces=faces,
-        ambient_C=op.ambient_C,
-        sources=tuple(fixed),
+        ambient_C=spec.operation.ambient_C,
+        sources=tuple(sources),
         contacts=contacts,
-        friction=friction,
-        heat_partition_nut=op.heat_partition_nut,
-        table_heat_role=_first_role(mesh, "nut1__table", "table__nut1", "nut1_air"),
-        bearing_roles=tuple(bearing_roles) if any(bearing_roles) else None,
         spec=spec,
         max_iterations=spec.thermal.max_iterations,
         tolerance_K=spec.thermal.tolerance_K,

@@ -27,7 +27,7 @@ from ballscrew.physics import convection as conv
 
 from . import forms
 from .contact import contact_heat_W, contact_matrix
-from .linsolve import AMGCG, LinearSolveStats
+from .linsolve import LinearSolveStats, make_solver
 from .problem import ThermalProblem, ThermalProblemError
 from .tetmesh import TetMesh
 
@@ -103,7 +103,7 @@ class _Operator:
                 raise ThermalProblemError(
                     f"contact {c.outer_role!r}/{c.inner_role!r}: no such mesh interface; interfaces: {list(by_roles)}"
                 )
-            h_c = c.conductance_W_per_m2K * (prob.nut_screw_conductance_factor if c.kind == "nut_screw" else 1.0)
+            h_c = c.conductance_W_per_m2K * prob.contact_factor(c.kind)
             A = A + contact_matrix(mesh, iface, h_c)
             self.contacts.append((iface, h_c))
         covered = {(c.outer_role, c.inner_role) for c in prob.contacts}
@@ -127,7 +127,12 @@ class _Operator:
                     )
                 return None
             tris = self.mesh.facets[s.role]
-            return forms.surface_load(pts, tris, 1.0 / forms.triangle_areas(pts, tris).sum())
+            areas = forms.triangle_areas(pts, tris)
+            if s.axial_profile is None:
+                return forms.surface_load(pts, tris, 1.0 / areas.sum())
+            # flux proportional to the profile at each facet's centroid, 1 W in all
+            w = np.interp(pts[tris, 0].mean(axis=1), *s.axial_profile, left=0.0, right=0.0)
+            return forms.surface_load(pts, tris, w / np.sum(w * areas))
         sel = self.mesh.tet_part == self.mesh.part_index(s.part)
         q = np.zeros(self.mesh.n_tets)
         q[sel] = 1.0 / self.mesh.tet_volumes_m3()[sel].sum()
@@ -254,8 +259,13 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     -------
     ThermalResult
     """
+    return _fixed_point(_Operator(mesh, prob), prob)[0]
+
+
+def _fixed_point(op: _Operator, prob: ThermalProblem):
+    """The steady solve of :func:`solve` on a built operator; (ThermalResult, the linear solver)."""
     t0 = time.perf_counter()
-    op = _Operator(mesh, prob)
+    mesh = op.mesh
     powers = {s.name: s.power_W for s in op.sources if op.unit_loads[s.name] is not None}
     b = op.load(powers)
     t_assembly = time.perf_counter() - t0
@@ -280,7 +290,7 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
         t2 = time.perf_counter()
         t_robin += t2 - t1
         if solver is None:
-            solver = AMGCG(A)
+            solver = make_solver(A)
         theta, stats = solver.solve(A, b, x0=theta if n_iter > 1 else None, rtol=rtol)
         t_solve += time.perf_counter() - t2
         cg_iterations.append(stats.iterations)
@@ -307,7 +317,7 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     if not converged:
         log.warning("thermal fixed point not converged after %d iterations (change %.3e K)", n_iter, change)
     log.info("thermal solve: %d iterations, CG %s, mismatch %.2e", n_iter, cg_iterations, balance["relative_mismatch"])
-    return ThermalResult(
+    result = ThermalResult(
         T_C=air + theta,
         converged=bool(converged and stats.converged),
         iterations=n_iter,
@@ -320,25 +330,31 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
             "n_nodes": mesh.n_nodes,
             "n_tets": mesh.n_tets,
             "cg_iterations": cg_iterations,
-            "amg_levels": len(solver.hierarchy.levels) if solver is not None else 0,
+            "solver_levels": solver.levels if solver is not None else 0,
         },
         facet_h={f.role: h for f, h in zip(prob.faces, h_tot)},
     )
+    return result, solver
 
 
 # ------------------------------------------------------------------------------ superposition
 @dataclass(frozen=True)
 class UnitResponses:
-    """Rise per watt of each named source for a frozen operator: T = T_air + sum_s P_s u_s.
+    """Rise per watt of each named source about a state:
+    T = T_air + theta_0 + sum_s (P_s - P_s0) u_s, with theta_0 the state's rise at its powers P_s0.
+
+    For the frozen (secant) operator theta_0 = sum_s P_s0 u_s and this is T_air + sum_s P_s u_s;
+    for the tangent (:mod:`fem3d.tangent`) it is the first-order expansion about the state.
 
     Attributes
     ----------
     responses_K_per_W : dict name -> ndarray, shape (N,)
-    powers_W : dict name -> W, the problem's own source powers
+    powers_W : dict name -> W, the problem's own source powers P_s0
     ambient_C : the problem's air temperature [C]
     converged : every solve (and the fixed point that froze h) converged
     stats : dict name -> LinearSolveStats
     n_nodes : int
+    state_rise_K : ndarray (N,), theta_0 (None: sum_s P_s0 u_s)
     """
 
     responses_K_per_W: dict
@@ -347,6 +363,7 @@ class UnitResponses:
     converged: bool
     stats: dict
     n_nodes: int = 0
+    state_rise_K: np.ndarray | None = None
 
     def field(self, sources_W: Mapping[str, float] | None = None, ambient_C: float | None = None) -> np.ndarray:
         """Nodal temperature [C], shape (N,), of source powers ``sources_W`` (names absent: 0 W;
@@ -359,37 +376,54 @@ class UnitResponses:
             raise InputError(f"sources_W: {unknown} unknown; allowed: {sorted(self.responses_K_per_W)}")
         air = self.ambient_C if ambient_C is None else float(ambient_C)
         T = np.full(self.n_nodes, air)
-        for name, P in powers.items():
-            T += float(P) * self.responses_K_per_W[name]
+        base = {} if self.state_rise_K is None else self.powers_W
+        if self.state_rise_K is not None:
+            T += self.state_rise_K
+        for name, u in self.responses_K_per_W.items():
+            dP = float(powers.get(name, 0.0)) - float(base.get(name, 0.0))
+            if dP != 0.0:
+                T += dP * u
         return T
 
 
-def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | None = None) -> UnitResponses:
-    """Unit responses of every named source, with h frozen.
+def unit_responses(
+    mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | None = None, tangent: bool = False
+) -> UnitResponses:
+    """Unit responses of every named source about the problem's operating point.
 
-    For fixed h (``prob.h_fixed``) the operator is exact for any powers and ambient.  Otherwise h is
-    frozen at ``state`` (a converged :func:`solve` of ``prob``; solved here when None): the
-    superposition then is the linearisation about that operating point, exact at it.
+    For fixed h (``prob.h_fixed``) the operator is exact for any powers and ambient.  Otherwise
+    the responses linearise about ``state`` (a converged :func:`solve` of ``prob``; solved here
+    when None): with ``tangent`` by the tangent of the h(T) problem (:mod:`fem3d.tangent`, right
+    to first order in a change of the sources), else with h frozen (the secant: exact at the
+    state, but a warmer surface then loses no more heat).
 
     Returns
     -------
     UnitResponses
     """
     op = _Operator(mesh, prob)
+    solver = None
     if prob.h_fixed:
         h_conv, h_rad = op.film_coefficients(np.full(mesh.n_nodes, prob.air_C))
         h_tot = [c + r for c, r in zip(h_conv, h_rad)]
         ok = True
     else:
-        if state is None:
-            state = solve(mesh, prob)
+        if state is None:  # the state's preconditioner serves the frozen operator, which is close to its last
+            state, solver = _fixed_point(op, prob)
         if not state.converged:
             log.warning("unit responses: the state that would freeze h did not converge; none computed")
             return UnitResponses({}, {}, prob.air_C, False, {}, mesh.n_nodes)
         ok = True
         h_tot = [state.facet_h[f.role] for f in prob.faces]
+        if tangent:
+            from .tangent import tangent_responses
+
+            responses, stats, ok = tangent_responses(op, state.T_C, prob.linear_rtol)
+            powers = {s.name: s.power_W for s in op.sources if s.name in responses}
+            rise = state.T_C - prob.air_C
+            return UnitResponses(responses, powers, prob.air_C, bool(ok), stats, mesh.n_nodes, rise)
     A = (op.K + op.robin(h_tot)).tocsr()
-    solver = AMGCG(A)
+    solver = make_solver(A) if solver is None else solver
     responses, stats = {}, {}
     for name in op.source_names:
         responses[name], stats[name] = solver.solve(A, op.unit_loads[name], rtol=prob.linear_rtol)

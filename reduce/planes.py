@@ -103,6 +103,23 @@ class PlaneCuts:
         """Number of (tetrahedron, plane) cuts with area, shared faces counted once."""
         return int(self.pair_row.size)
 
+    def mean_operator(self):
+        """The section means as a sparse matrix M, shape (R, N): ``T_mean = M @ T`` for any field.
+
+        The mean is linear in the nodal values: each polygon point is ``(1 - t) T_a + t T_b`` and
+        the polygon's integral weights its points by the triangle areas
+        (:func:`reduce.integrate.integral_linear`), so applying M to many fields (unit responses)
+        costs one sparse product.
+        """
+        import scipy.sparse as sp
+
+        A0, A1 = self.tri_area_m2[:, 0], self.tri_area_m2[:, 1]
+        c = np.stack([A0 + A1, A0, A0 + A1, A1], axis=1) / 3.0 / self.area_m2[self.pair_row, None]
+        rows = np.repeat(self.pair_row, 8)
+        cols = np.stack([self.node_a, self.node_b], axis=2).reshape(-1)
+        vals = np.stack([c * (1.0 - self.t), c * self.t], axis=2).reshape(-1)
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.x_m.size, self.n_points))
+
     def reduce(self, T_C) -> ReducedTemperatures:
         """Area-weighted mean, min, max and standard deviation of a P1 field on every section.
 

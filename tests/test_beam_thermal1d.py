@@ -213,7 +213,7 @@ def test_heat_pad_warms_nut1_above_nut2(bench):
     "kw, match",
     [
         ({"convection_factor": -1.0}, "convection_factor"),
-        ({"heat_partition_nut": 1.5}, "heat_partition_nut"),
+        ({"nut_table_conductance_factor": -1.0}, "nut_table_conductance_factor"),
         ({"ambient_offset_K": float("nan")}, "ambient_offset_K"),
     ],
 )

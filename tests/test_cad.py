@@ -155,7 +155,7 @@ def test_role_rules_reference():
     assert r.roles_of(_face("plane", 436, 504, ("table",), z=(60.0, 60.0))) == ("table_top", "table_air")
     assert r.roles_of(_face("cylinder", 436, 504, ("table", "nut1"), 31.5)) == ("nut1__table",)
     assert r.roles_of(_face("xplane", 516, 516, ("nut2", "spacer"))) == ("spacer__nut2",)
-    assert r.conductance_pairs == ()
+    assert r.conductance_pairs == (("nut1", "table"),)  # the example's bolted nut-table joint
     assert r.nut_screw[0] == ("nut1_bore", "screw_under_nut1", pytest.approx(40.6 / 39.4))
 
 

@@ -1,4 +1,4 @@
-"""The effect catalogue: the DESIGN 5 ids, parameters with bounds and off values, validation."""
+"""The effect catalogue: the interface ids, parameters with bounds and off values, validation."""
 
 from __future__ import annotations
 
@@ -17,6 +17,10 @@ DESIGN_IDS = (
     "contact_stiffness",
     "radial_expansion",
     "sensor_offset",
+    "sensor_position",
+    "fixture_growth",
+    "heat_distribution",
+    "table_contact",
 )
 
 
@@ -34,7 +38,7 @@ def test_every_effect_is_complete(eid):
     off = fx.effect_inputs({eid: e.off()})
     default = fx.EffectInputs()
     for name in default.__dataclass_fields__:
-        if name not in ("active", "nut_share"):
+        if name not in ("active", "nut_share", "zone_share"):
             assert getattr(off, name) == getattr(default, name), (eid, name)
 
 

@@ -1,4 +1,4 @@
-"""The measurement folder loader (DESIGN 4.1): one test per defect kind, and a round trip."""
+"""The measurement folder loader (docs/formats.md): one test per defect kind, and a round trip."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def bench():
 @pytest.fixture(scope="module")
 def good_folder(bench, tmp_path_factory):
     folder = tmp_path_factory.mktemp("campaign")
-    write_campaign(folder, synthesize(bench, None, seed=0).campaign)
+    write_campaign(folder, synthesize(bench, None, seed=0, backend="1d").campaign)
     return folder
 
 
@@ -141,3 +141,36 @@ def test_cli_exits_2_on_a_defect(bench, good_folder, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "load_displacement.csv, line 3, column 'std_um'" in err
     assert not out.exists()
+
+
+def test_a_sensor_layout_in_tests_toml_replaces_the_spec_and_round_trips(bench, good_folder, tmp_path):
+    """The bench's own layout: the fixture on the screw 20 mm further out, one Pt100 moved to the
+    table's front face; points given per row in temperatures.csv are kept."""
+    folder = _copy(good_folder, tmp_path / "layout")
+    layout = (
+        "\n[sensors.displacement]\nnut_x_mm = 428.0\nscrew_x_mm = 448.0\n\n"
+        '[[sensors.temperature]]\nname = "table_top"\ncomponent = "table"\nx_mm = 470.0\nface = "front"\n'
+    )
+    (folder / "tests.toml").write_text((folder / "tests.toml").read_text() + layout)
+    c = load_campaign(folder, bench)
+    assert c.sensors.displacement.screw_x_mm == 448.0 and c.sensors.temperature[0].face == "front"
+    rows = (folder / "temperatures.csv").read_text().splitlines()
+    rows[0] += ",y_mm,z_mm"
+    rows[1:] = [r + (",0.0,19.7" if i == 0 else ",,") for i, r in enumerate(rows[1:])]
+    (folder / "temperatures.csv").write_text("\n".join(rows) + "\n")
+    c = load_campaign(folder, bench)
+    assert c.temperatures.z_mm[0] == 19.7 and np.isnan(c.temperatures.z_mm[1:]).all()
+    write_campaign(tmp_path / "again", c)
+    c2 = load_campaign(tmp_path / "again", bench)
+    assert c2.sensors == c.sensors and c2.temperatures.z_mm[0] == 19.7
+
+
+def test_a_bad_sensor_layout_names_tests_toml_and_the_key(bench, good_folder, tmp_path):
+    folder = _copy(good_folder, tmp_path / "bad_layout")
+    (folder / "tests.toml").write_text(
+        (folder / "tests.toml").read_text() + "\n[sensors.displacement]\nnut_x_mm = 900.0\n"
+    )
+    with pytest.raises(MeasurementError) as info:
+        load_campaign(folder, bench)
+    assert info.value.file == "tests.toml" and info.value.column == "sensors.displacement.nut_x_mm"
+    assert "must lie on nut1" in str(info.value)

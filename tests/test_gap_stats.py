@@ -24,9 +24,34 @@ def test_linear_fit_recovers_parameters_and_covariance():
     assert f.bic == pytest.approx(f.chi2 + 2 * math.log(60))
 
 
-def test_bound_is_respected():
-    f = fit_bounded(lambda p: np.array([p[0] - 5.0]), [0.5], [0.0], [1.0])
-    assert f.x[0] == pytest.approx(1.0, abs=1e-6)
+def test_bound_is_respected_and_a_fit_there_says_so():
+    """The optimum 5 lies beyond the range [0, 1]: the fit stops at 1 and flags it; a fit at a bound
+    that is the parameter's off value (an effect simply absent) is not flagged."""
+    f = fit_bounded(lambda p: np.array([p[0] - 5.0]), [0.5], [0.0], [1.0], off=[0.0])
+    assert f.x[0] == pytest.approx(1.0, abs=1e-6) and f.any_at_bound
+    g = fit_bounded(lambda p: np.array([p[0] + 5.0]), [0.5], [0.0], [1.0], off=[0.0])
+    assert g.x[0] == pytest.approx(0.0, abs=1e-6) and not g.any_at_bound
+
+
+def test_a_flat_profile_is_not_identifiable():
+    """chi2 that changes by less than 1 over the whole range: the data cannot fix the parameter."""
+    z = np.random.default_rng(0).normal(size=30)
+    flat = fit_bounded(lambda p: z + 1e-3 * p[0], [0.0], [-1.0], [1.0], scan=7)
+    assert not flat.all_identifiable
+    sharp = fit_bounded(lambda p: z + 10.0 * (p[0] - 0.2), [0.0], [-1.0], [1.0], scan=7)
+    assert sharp.all_identifiable and sharp.x[0] == pytest.approx(0.2 - z.mean() / 10.0, abs=1e-6)
+
+
+def test_std_is_scaled_by_chi2_per_dof_when_the_fit_leaves_more_than_noise():
+    """A straight-line fit to data with 3x the stated noise: the std grows by about 3 (Seber & Wild 2.2)."""
+    rng = np.random.default_rng(5)
+    x = np.linspace(0, 1, 200)
+    y = 1.0 + 2.0 * x + rng.normal(0, 0.3, x.size)  # stated std 0.1
+    f = fit_bounded(lambda p: (p[0] + p[1] * x - y) / 0.1, [0.0, 0.0], [-10, -10], [10, 10])
+    X = np.column_stack([np.ones_like(x), x]) / 0.1
+    plain = np.sqrt(np.diag(np.linalg.inv(X.T @ X)))
+    assert f.std == pytest.approx(plain * np.sqrt(f.chi2 / 198), rel=1e-4)
+    assert 2.5 < f.std[1] / plain[1] < 3.5
 
 
 def test_scan_escapes_a_local_minimum():
@@ -68,6 +93,13 @@ def test_strongly_correlated_parameters_show_in_the_covariance():
 
 
 def test_bic_and_noise_limit():
+    """The limit is the chi2 quantile, or a residual RMS of 1.5 stds when that is larger."""
+    from scipy.stats import chi2 as chi2_dist
+
+    from ballscrew.gap.stats import noise_limit
+
     assert bic(10.0, 2, 100) == pytest.approx(10 + 2 * math.log(100))
     assert not chi2_above_noise(100.0, 100)
-    assert chi2_above_noise(200.0, 100)
+    assert chi2_above_noise(230.0, 100)
+    assert noise_limit(100) == pytest.approx(2.25 * 100)
+    assert noise_limit(5) == pytest.approx(chi2_dist.ppf(1 - 1e-4, 5))  # few data: the quantile is larger

@@ -35,16 +35,16 @@ def test_decomposition_recovers_a_quadratic():
 @pytest.mark.parametrize(
     "effects, stage, least",
     [
-        ({"table_heat": {"power_W": 5.0}}, "thermal", 0.55),
+        ({"table_heat": {"power_W": 5.0}}, "thermal", 0.6),
         ({"sensor_offset": {"offset_um": 0.5}}, "structural", 0.9),
         ({"preload_error": {"factor": 0.8}}, "structural", 0.7),
     ],
 )
 def test_stage_share_by_substitution(bench, effects, stage, least):
-    c = synthesize(bench, effects, seed=3).campaign
-    fm = ForwardModel(bench, c)
+    c = synthesize(bench, effects, seed=3, backend="1d").campaign
+    fm = ForwardModel(bench, c, "1d")
     base = fm.predict(None)
-    sub = fm.predict(None, measured_profiles=measured_profiles(c, base.profiles, bench))
+    sub = fm.predict(None, measured=measured_profiles(c, base.profiles, bench))
     share = stage_share(c, base.displacement_um, sub.displacement_um)
     assert share[stage] >= least
     assert share["thermal"] + share["structural"] == pytest.approx(1.0)
@@ -53,8 +53,9 @@ def test_stage_share_by_substitution(bench, effects, stage, least):
 def test_indistinguishable_effects_come_with_a_separating_measurement(bench):
     """Preload and Hertz constant act alike on a 0..-3 kN curve: if the diagnosis cannot tell them
     apart it says so and names where the two fitted models differ most."""
-    c = synthesize(bench, {"preload_error": {"factor": 0.78}}, seed=5).campaign
-    d = diagnose(bench, c, heldout=False)
+    c = synthesize(bench, {"preload_error": {"factor": 0.78}}, seed=5, backend="1d").campaign
+    d = diagnose(bench, c, backend="1d", effect_ids=("preload_error", "contact_stiffness", "sensor_offset"),
+                 heldout=False)  # fmt: skip
     assert "preload_error" in d.best
     if d.verdict == "indistinguishable":
         assert set(d.best) == {"preload_error", "contact_stiffness"}

@@ -156,9 +156,14 @@ def test_nut_screw_interfaces_match_by_radial_scaling(which, request):
 
 
 def test_bonded_pairs_share_nodes(ref):
+    """The example bonds spacer, nuts and bearings (shared nodes); nut 1 sits in the table through a
+    contact conductance (a third interface besides the two nut bores)."""
     _, m = ref
-    assert len(m.interfaces) == 2
-    for role in ("nut1__table", "nut1__spacer", "spacer__nut2", "screw__bearing_fixed", "screw__bearing_floating"):
+    assert len(m.interfaces) == 3
+    assert {(i.outer_role, i.inner_role) for i in m.interfaces} >= {("table__nut1", "nut1__table")} or {
+        (i.inner_role, i.outer_role) for i in m.interfaces
+    } >= {("nut1__table", "table__nut1")}
+    for role in ("nut1__spacer", "spacer__nut2", "screw__bearing_fixed", "screw__bearing_floating"):
         a, b = role.split("__")
         nodes = np.unique(m.facets[role])
         assert np.isin(nodes, _part_nodes(m, a)).all() and np.isin(nodes, _part_nodes(m, b)).all()

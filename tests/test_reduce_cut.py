@@ -279,3 +279,22 @@ def test_cuts_reject_a_field_of_another_mesh():
     cuts = cut_planes(points, tets, part, names, {"nut1": [0.05]})
     with pytest.raises(ReductionError, match=rf"T_C.*\({len(points)},\)"):
         cuts.reduce(np.zeros(len(points) + 1))
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.3])
+def test_mean_operator_applies_the_integral_conserving_means(jitter):
+    """The sparse mean operator, applied to several fields at once, keeps the conservation along x
+    of the test above (the exact int T dV by 3-point Gauss per interval)."""
+    points, tets = box_mesh(5, 3, 3, jitter=jitter, seed=7)
+    rng = np.random.default_rng(2)
+    fields = 20 + rng.normal(0, 3, (len(points), 3))
+    levels = np.unique(points[:, 0])
+    g, w = np.polynomial.legendre.leggauss(3)
+    a, b = levels[:-1, None], levels[1:, None]
+    xs = (0.5 * (a + b) + 0.5 * (b - a) * g).ravel()
+    ws = (0.5 * (b - a) * w).ravel()
+    cuts = cut_planes(points, tets, np.zeros(len(tets), int), ("s",), {"s": xs})
+    means = cuts.mean_operator() @ fields
+    for k in range(fields.shape[1]):
+        _, IT, _ = volume_and_moments(points, tets, fields[:, k])
+        assert np.sum(ws * cuts.area_m2 * means[:, k]) == pytest.approx(IT, rel=1e-12)

@@ -137,3 +137,12 @@ def test_spec_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         s.preload = None
     assert s.with_preload(3000.0).preload.force_N == 3000.0
+
+
+def test_the_spec_reference_in_docs_is_generated_from_the_fields():
+    """docs/spec.md is the output of ballscrew.spec.reference (regenerate it when a field changes)."""
+    from ballscrew.spec.reference import reference_markdown
+
+    doc = (EXAMPLES.parent / "docs" / "spec.md").read_text(encoding="utf-8")
+    assert doc.strip() == reference_markdown().strip(), "run: python -m ballscrew.spec.reference > docs/spec.md"
+    assert "`nut_x_mm`" in doc and "`screw_heat_zone_share`" in doc and "> 0" in doc

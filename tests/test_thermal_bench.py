@@ -97,7 +97,10 @@ def test_doubling_friction_torque_doubles_rise(bench, mesh, linear):
     one = fixed_h(bench)
     two = one.with_value("operation.friction_coefficient", 2 * one.operation.friction_coefficient)
     p2 = problem_from_spec(two, mesh)
-    assert p1.h_fixed and p2.friction.total_W == pytest.approx(2 * p1.friction.total_W, rel=1e-14)
+    total = {
+        p: sum(s.power_W for s in q.sources if s.name.startswith(("nut", "screw"))) for p, q in (("1", p1), ("2", p2))
+    }
+    assert p1.h_fixed and total["2"] == pytest.approx(2 * total["1"], rel=1e-14)
     r2 = solve(mesh, p2)
     air = one.operation.ambient_C
     rise1, rise2 = r1.T_C - air, r2.T_C - air
@@ -106,17 +109,20 @@ def test_doubling_friction_torque_doubles_rise(bench, mesh, linear):
     assert np.max(np.abs(doubled - r2.T_C)) < 1e-8 * np.max(rise2)
 
 
-def test_effects_one_replace_away_match_superposition(bench, mesh, linear):
-    """table heat, bearing heat, heat partition and an ambient offset, each by dataclasses.replace,
-    agree with the unit responses of the unchanged problem."""
+def test_effects_on_the_sources_match_superposition(bench, mesh, linear):
+    """Table heat, bearing heat, heat partition, the ball-zone share of the screw's heat (as powers
+    of the named sources) and an ambient offset (by dataclasses.replace) agree with the unit
+    responses of the unchanged problem."""
     prob, _, ur = linear
-    Q = prob.friction.total_W
+    s = fixed_h(bench)
+    Q = sum(sources.heat_sources_W(s)[n] for n in ("nut1_raceway", "nut2_raceway", "screw_band"))
+    kw = dict(nut_share=0.7, zone_share=0.4, table_heat_W=2.0, bearing_heat_each_W=1.5)
     changed = dataclasses.replace(
-        prob, table_heat_W=2.0, bearing_heat_W=3.0, heat_partition_nut=0.7, ambient_offset_K=1.5
+        problem_from_spec(s, mesh, sources_W=sources.heat_sources_W(s, **kw)), ambient_offset_K=1.5
     )
     res = solve(mesh, changed)
     powers = dict(ur.powers_W, table_heat=2.0, bearing_fixed=1.5, bearing_floating=1.5)
-    powers.update(nut1_raceway=0.35 * Q, nut2_raceway=0.35 * Q, screw_band=0.3 * Q)
+    powers.update(nut1_raceway=0.35 * Q, nut2_raceway=0.35 * Q, screw_band=0.6 * 0.3 * Q, screw_zones=0.4 * 0.3 * Q)
     expected = ur.field(powers, ambient_C=bench.operation.ambient_C + 1.5)
     assert np.max(np.abs(res.T_C - expected)) < 1e-8 * np.max(expected - bench.operation.ambient_C)
     assert res.heat_balance["sources_W"]["table_heat"] == 2.0
@@ -177,9 +183,9 @@ def test_non_converged_fixed_point_is_flagged(bench, mesh):
     "change, field",
     [
         ({"convection_factor": -1.0}, "convection_factor"),
-        ({"heat_partition_nut": 1.5}, "heat_partition_nut"),
+        ({"nut_table_conductance_factor": -1.0}, "nut_table_conductance_factor"),
         ({"ambient_C": float("nan")}, "ambient_C"),
-        ({"table_heat_W": 1.0, "table_heat_role": None}, "table_heat_role"),
+        ({"sources": (Source("a", 1.0, role="r"), Source("a", 2.0, role="q"))}, "one source per name"),
         ({"max_iterations": 0}, "max_iterations"),
     ],
 )

@@ -1,16 +1,23 @@
-"""The blind check: hidden effects and magnitudes (and null cases) through synth and diagnose.
+"""The blind check: hidden causes through synth and diagnose, with the confusion matrix.
 
-Each trial draws an effect and a magnitude from :data:`BLIND_RANGES` (or none), writes a campaign
-with :func:`gap.synth.synthesize` into a folder, reads it back with the validating loader and
-diagnoses it.  A trial with an effect counts as right when the verdict names it, or names an
-indistinguishable set of at most two that contains it; a null trial is a false alarm unless the
-verdict is ``none``.
+``truth="spec"`` (the strong check): each trial takes a physical case of :data:`.truth.CASES`,
+draws its magnitude, makes the campaign with the public pipeline on the true spec
+(:func:`.synth.synthesize`), writes it to a folder, reads it back with the validating loader and
+diagnoses it with the nominal spec.  ``truth="effect"`` draws a catalogued effect and its
+magnitude instead and makes the truth with the forward model on a finer discretisation.  Null
+trials change nothing (but the nuisance jitter and the noise).
+
+A trial with a cause counts as right (top-1) when the verdict names its effect first, or names an
+indistinguishable set of at most two that contains it; ``exact`` when the named set is that effect
+alone.  A null trial is a false alarm unless the verdict is ``none``.  A case the catalogue cannot
+explain is right unless the verdict is a confident ``effect``.
 """
 
 from __future__ import annotations
 
 import logging
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,12 +28,12 @@ from ballscrew.errors import InputError
 from . import effects as fx
 from .diagnose import diagnose
 from .measurements import load_campaign
-from .pipeline_backend import BACKENDS
 from .synth import synthesize, write_synth
+from .truth import CASES
 
 log = logging.getLogger(__name__)
 
-# magnitudes drawn for hidden effects: intervals away from the off value, inside the bounds
+# magnitudes drawn for hidden effects (truth "effect"): intervals away from the off value
 BLIND_RANGES = {
     "heat_partition": ((0.15, 0.35), (0.65, 0.85)),
     "contact_conductance": ((0.25, 0.5), (2.0, 4.0)),
@@ -38,38 +45,55 @@ BLIND_RANGES = {
     "contact_stiffness": ((0.7, 0.85), (1.15, 1.3)),
     "radial_expansion": ((0.5, 2.0),),
     "sensor_offset": ((-2.0, -0.3), (0.3, 2.0)),
+    "sensor_position": ((-30.0, -10.0), (10.0, 30.0)),
+    "fixture_growth": ((-250.0, -100.0), (100.0, 250.0)),
+    "heat_distribution": ((0.6, 1.0),),
+    "table_contact": ((0.15, 0.4), (2.5, 6.0)),
 }
 NONE = "none"
+UNEXPLAINABLE = "unexplainable"
 
 
 @dataclass(frozen=True)
 class Trial:
-    truth: str  # effect id or "none"
-    value: float | None
+    case: str  # truth case id (spec truths), effect id (effect truths), or "none"
+    truth: str  # the effect it should be diagnosed as, "none", or "unexplainable"
+    value: dict  # the hidden change: {field: value} or {effect: {param: value}}
     verdict: str
     best: tuple
     right: bool
+    exact: bool
     shrink: float | None
     seconds: float
-    seed: int = 0  # the synth seed of the trial, to reproduce it
+    seed: int = 0
 
 
 @dataclass
 class BlindResult:
     trials: list = field(default_factory=list)
+    truth: str = "spec"
 
     @property
     def effect_trials(self):
-        return [t for t in self.trials if t.truth != NONE]
+        return [t for t in self.trials if t.truth not in (NONE, UNEXPLAINABLE)]
 
     @property
     def null_trials(self):
         return [t for t in self.trials if t.truth == NONE]
 
     @property
+    def unexplainable_trials(self):
+        return [t for t in self.trials if t.truth == UNEXPLAINABLE]
+
+    @property
     def top1_accuracy(self) -> float:
         e = self.effect_trials
         return float(np.mean([t.right for t in e])) if e else float("nan")
+
+    @property
+    def exact_accuracy(self) -> float:
+        e = self.effect_trials
+        return float(np.mean([t.exact for t in e])) if e else float("nan")
 
     @property
     def false_alarms(self) -> int:
@@ -81,9 +105,8 @@ class BlindResult:
         return float(np.median(s)) if s else float("nan")
 
     def confusion(self) -> tuple[list[str], list[str], np.ndarray]:
-        rows = [e for e in fx.EFFECT_IDS if any(t.truth == e for t in self.trials)] + (
-            [NONE] if self.null_trials else []
-        )
+        truths = [t.truth for t in self.trials]
+        rows = [e for e in fx.EFFECT_IDS if e in truths] + [k for k in (UNEXPLAINABLE, NONE) if k in truths]
         cols = list(fx.EFFECT_IDS) + [NONE, "unexplained"]
         M = np.zeros((len(rows), len(cols)), dtype=int)
         for t in self.trials:
@@ -96,27 +119,42 @@ class BlindResult:
 
     def table(self) -> str:
         rows, cols, M = self.confusion()
-        short = {c: c[:6] for c in cols}
         w = max(len(r) for r in rows) + 2
-        out = [" " * w + " ".join(f"{short[c]:>6}" for c in cols)]
+        out = [" " * w + " ".join(f"{c[:6]:>6}" for c in cols)]
         for r, line in zip(rows, M):
             out.append(f"{r:<{w}}" + " ".join(f"{v:>6d}" for v in line))
         n_ind = sum(t.verdict == "indistinguishable" for t in self.trials)
         out.append(
-            f"(true effect in rows, diagnosis in columns; {n_ind} answers were indistinguishable sets, "
+            f"(true cause in rows, diagnosis in columns; {n_ind} answers were indistinguishable sets, "
             "counted under the true member when it is in the set)"
         )
         return "\n".join(out)
 
+    def summary(self) -> dict:
+        return {
+            "truth": self.truth,
+            "top1_accuracy": self.top1_accuracy,
+            "exact_accuracy": self.exact_accuracy,
+            "effect_trials": len(self.effect_trials),
+            "false_alarms": self.false_alarms,
+            "null_trials": len(self.null_trials),
+            "unexplainable_right": sum(t.right for t in self.unexplainable_trials),
+            "unexplainable_trials": len(self.unexplainable_trials),
+            "median_heldout_shrink": self.median_shrink,
+        }
 
-def judge(truth: str, verdict: str, best) -> bool:
+
+def judge(truth: str, verdict: str, best) -> tuple[bool, bool]:
+    """(right, exact) of a verdict against the truth (see the module docstring)."""
     if truth == NONE:
-        return verdict == "none"
+        return verdict == "none", verdict == "none"
+    if truth == UNEXPLAINABLE:
+        return verdict != "effect", verdict != "effect"
     if verdict == "effect":
-        return bool(best) and best[0] == truth
+        return bool(best) and best[0] == truth, list(best) == [truth]
     if verdict == "indistinguishable":
-        return len(best) <= 2 and truth in best
-    return False
+        return len(best) <= 2 and truth in best, False
+    return False, False
 
 
 def draw(rng: np.random.Generator, effect: str) -> float:
@@ -125,68 +163,79 @@ def draw(rng: np.random.Generator, effect: str) -> float:
     return float(rng.uniform(lo, hi))
 
 
+def plan_trials(truth: str, ids, per_case: int, null_trials: int, rng, cases=None) -> list[tuple[str, str]]:
+    """(case, expected truth) of every trial, in a random order."""
+    if truth == "spec":
+        chosen = list(cases or CASES)
+        for c in chosen:
+            if c not in CASES:
+                raise InputError(f"truth case {c!r} unknown; allowed: {', '.join(CASES)}")
+        plan = [(c, CASES[c].expected or UNEXPLAINABLE) for c in chosen for _ in range(per_case)]
+    else:
+        plan = [(e, e) for e in fx.check_ids(ids) for _ in range(per_case)]
+    plan += [(NONE, NONE)] * null_trials
+    return [plan[i] for i in rng.permutation(len(plan))]
+
+
+def _shrink(d, truth: str) -> float | None:
+    if truth in (NONE, UNEXPLAINABLE):
+        return None
+    row = d.row(truth) if truth in d.best else d.ranking[0]
+    return row.heldout_shrink
+
+
 def run_blindtest(
     spec,
-    trials_per_effect: int = 3,
-    null_trials: int = 6,
+    per_case: int = 2,
+    null_trials: int = 4,
     seed: int = 0,
     effect_ids=None,
     diagnose_kw: dict | None = None,
     progress=None,
-    backend: str = "reduced",
+    truth: str = "spec",
+    cases=None,
+    backend: str = "3d",
 ) -> BlindResult:
     """Run the blind check; ``progress(trial)`` is called after every trial (the CLI prints).
 
-    ``backend`` ("reduced", "1d", "3d") is the kind of model of both the synthetic truth (on its
-    finer discretisation, :func:`gap.synth.synthesize`) and the diagnosis.  The 3D diagnosis
-    meshes the spec once for all trials (the truth meshes at half the sizes)."""
-    import time
-
-    if backend not in BACKENDS:
-        raise InputError(f"backend {backend!r}; allowed {BACKENDS}")
+    ``truth``: "spec" (physical cases through the public pipeline) or "effect" (catalogued effects
+    in the forward model on ``backend``).  The diagnosis runs on ``backend``; the 3D diagnosis
+    meshes the spec once for all trials.
+    """
     kw = dict(diagnose_kw or {})
     kw["backend"] = backend
     if backend == "3d" and kw.get("mesh") is None:
         from fem3d.mesh import mesh_spec
 
-        kw["mesh"] = mesh_spec(spec, size_mm=14.0, nut_size_mm=6.0)
+        from .forward import DIAGNOSIS_MESH_MM
+
+        kw["mesh"] = mesh_spec(spec, size_mm=DIAGNOSIS_MESH_MM[0], nut_size_mm=DIAGNOSIS_MESH_MM[1])
     rng = np.random.default_rng(seed)
-    ids = list(effect_ids or fx.EFFECT_IDS)
-    plan = [e for e in ids for _ in range(trials_per_effect)] + [NONE] * null_trials
-    order = rng.permutation(len(plan))
-    result = BlindResult()
+    result = BlindResult(truth=truth)
     with tempfile.TemporaryDirectory(prefix="blindtest-") as tmp:
-        for k, i in enumerate(order):
-            truth = plan[i]
+        for k, (case, expected) in enumerate(plan_trials(truth, effect_ids or fx.EFFECT_IDS, per_case, null_trials,
+                                                         rng, cases)):  # fmt: skip
             t0 = time.perf_counter()
-            value = None
-            effects = None
-            if truth != NONE:
-                value = draw(rng, truth)
-                effects = {truth: {fx.get(truth).params[0].name: value}}
             trial_seed = int(rng.integers(2**31))
+            value, synth_kw = _hidden(spec, truth, case, rng, backend)
             folder = Path(tmp) / f"trial_{k:03d}"
-            write_synth(folder, synthesize(spec, effects, seed=trial_seed, backend=backend))
-            camp = load_campaign(folder, spec)
-            d = diagnose(spec, camp, **kw)
-            top = d.ranking[0]
-            shrink = None
-            if truth != NONE and top.heldout_rms_before > 0:
-                row = top
-                if d.best and truth in d.best:
-                    row = next(r for r in d.ranking if r.effect == truth) if d.verdict == "indistinguishable" else top
-                shrink = 1.0 - row.heldout_rms_after / row.heldout_rms_before
-            trial = Trial(
-                truth,
-                value,
-                d.verdict,
-                tuple(d.best),
-                judge(truth, d.verdict, d.best),
-                shrink,
-                time.perf_counter() - t0,
-                trial_seed,
-            )
+            write_synth(folder, synthesize(spec, seed=trial_seed, truth=truth, **synth_kw))
+            d = diagnose(spec, load_campaign(folder, spec), **kw)
+            right, exact = judge(expected, d.verdict, d.best)
+            trial = Trial(case, expected, value, d.verdict, tuple(d.best), right, exact, _shrink(d, expected),
+                          time.perf_counter() - t0, trial_seed)  # fmt: skip
             result.trials.append(trial)
             if progress is not None:
                 progress(trial)
     return result
+
+
+def _hidden(spec, truth: str, case: str, rng, backend: str) -> tuple[dict, dict]:
+    """The hidden change of a trial and the synthesize keywords that make it."""
+    if case == NONE:
+        return {}, {"backend": backend}
+    if truth == "spec":
+        perturb = CASES[case].perturb(spec, float(rng.uniform()))
+        return perturb, {"perturb": perturb}
+    effects = {case: {fx.get(case).params[0].name: draw(rng, case)}}
+    return effects, {"effects": effects, "backend": backend}

@@ -1,15 +1,14 @@
 """``ballscrew diagnose | synth | blindtest``: registered on the main CLI by ``add_subcommands``.
 
 Each command function returns an exit code; bad input (SpecError, MeasurementError, EffectError:
-all ValueError) propagates to ``pipeline.cli.main``, which prints one line and exits with 2.
-:func:`main` runs the same commands standalone (``python -m gap.cli``).
+all :class:`ballscrew.errors.InputError`) propagates to :func:`ballscrew.cli.main`, which prints
+one line and exits with 2.  Progress (stage, count, time left) goes to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
-import sys
 import tomllib
 from pathlib import Path
 
@@ -38,42 +37,49 @@ def _perturbations(items) -> dict:
     return out
 
 
+def _ids(text: str | None):
+    return tuple(s.strip() for s in text.split(",") if s.strip()) if text else None
+
+
 def cmd_diagnose(args) -> int:
     from ballscrew import spec as spec_mod
     from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.progress import stderr_progress
 
+    from . import effects as fx
     from .diagnose import diagnose
     from .measurements import load_campaign
     from .report import write_report
 
     s = spec_mod.load(args.spec)
     camp = load_campaign(args.measured, s)
-    effects = tuple(args.effects.split(",")) if args.effects else None
-    kw = {"dx_mm": args.dx_mm, "heldout": not args.no_heldout, "backend": args.backend, "verify": args.verify}
-    if effects:
-        kw["effect_ids"] = effects
-    d = diagnose(s, camp, **kw)
+    ids = fx.check_ids(_ids(args.effects) or fx.EFFECT_IDS)
+    d = diagnose(s, camp, backend=args.backend, effect_ids=ids, heldout=not args.no_heldout,
+                 progress=stderr_progress())  # fmt: skip
     with atomic_output_dir(args.out) as tmp:
         write_report(tmp, d, camp, s.name, plots=not args.no_plots)
-    top = d.ranking[0]
     print(f"verdict: {d.verdict}" + (f" ({', '.join(d.best)})" if d.best else ""))
-    print(
-        f"best effect {top.effect}: delta BIC {top.delta_bic:.1f}, rms {top.rms_before:.2f} -> {top.rms_after:.2f}, "
-        f"held-out {top.heldout_rms_before:.2f} -> {top.heldout_rms_after:.2f}"
+    for n in d.notes:
+        print(f"  note: {n}")
+    top = d.row(d.best[0]) if d.best else d.ranking[0]
+    held = (
+        "held-out not computed"
+        if top.heldout_rms_before is None
+        else f"held-out {top.heldout_rms_before:.2f} -> {top.heldout_rms_after:.2f}"
     )
-    if d.verification:
-        v = d.verification
-        print(f"on the {v['backend']} pipeline: rms {v['rms_before']:.2f} -> {v['rms_after']:.2f} with {v['params']}")
-    print(f"wrote {args.out}/report.md, report.json ({d.timings_s['total']:.1f} s)")
+    print(f"{top.effect}: delta BIC {top.delta_bic:.1f}, rms {top.rms_before:.2f} -> {top.rms_after:.2f}, {held}")
+    print(f"wrote {args.out}/report.md, report.json ({d.model['backend']} backend, {d.timings_s['total']:.1f} s)")
     return 0
 
 
 def cmd_synth(args) -> int:
     from ballscrew import spec as spec_mod
     from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.progress import stderr_progress
 
     from .effects import parse_assignment
     from .synth import synthesize, write_synth
+    from .truth import CASES
 
     s = spec_mod.load(args.spec)
     effects: dict = {}
@@ -81,25 +87,26 @@ def cmd_synth(args) -> int:
         eid, vals = parse_assignment(item)
         effects.setdefault(eid, {}).update(vals)
     perturb = _perturbations(args.perturb)
+    if args.case:
+        if args.case not in CASES:
+            raise InputError(f"--case {args.case!r} unknown; allowed: {', '.join(CASES)}")
+        import numpy as np
+
+        perturb = {**CASES[args.case].perturb(s, float(np.random.default_rng(args.seed).uniform())), **perturb}
     for path, value in perturb.items():
         s.with_value(path, value)  # validate early: SpecError names the field
     r = synthesize(
-        s,
-        effects or None,
-        seed=args.seed,
-        perturb=perturb,
-        noise_K=args.noise_K,
-        noise_um=args.noise_um,
-        jitter=not args.no_jitter,
-        backend=args.backend,
-    )
+        s, effects or None, seed=args.seed, perturb=perturb, noise_K=args.noise_K, noise_um=args.noise_um,
+        jitter=not args.no_jitter, backend=args.backend, truth=args.truth,
+        temperature_tests=_ids(args.temperature_tests), progress=stderr_progress(),
+    )  # fmt: skip
     with atomic_output_dir(args.out) as tmp:
         write_synth(tmp, r)
-    if args.truth:
-        write_json(args.truth, r.truth)
+    if args.truth_file:
+        write_json(args.truth_file, r.truth)
+    c = r.campaign
     print(
-        f"wrote {args.out}: {len(r.campaign.tests)} tests, {len(r.campaign.temperatures)} temperatures, "
-        f"{len(r.campaign.displacement)} load steps"
+        f"wrote {args.out}: {len(c.tests)} tests, {len(c.temperatures)} temperatures, {len(c.displacement)} load steps"
     )
     return 0
 
@@ -110,37 +117,31 @@ def cmd_blindtest(args) -> int:
     from .blindtest import run_blindtest
 
     s = spec_mod.load(args.spec)
-    ids = tuple(args.effects.split(",")) if args.effects else None
 
     def progress(t):
-        print(
-            f"  {t.truth:<20} value {'' if t.value is None else f'{t.value:8.3f}':>8}  -> {t.verdict:<17} "
-            f"{','.join(t.best):<40} {'right' if t.right else 'WRONG':<6} shrink "
-            f"{'' if t.shrink is None else f'{100 * t.shrink:5.0f} %'} ({t.seconds:.1f} s)",
-            flush=True,
-        )
+        value = ", ".join(f"{k}={v}" for k, v in t.value.items()) or "-"
+        shrink = "" if t.shrink is None else f"{100 * t.shrink:4.0f} %"
+        print(f"  {t.case:<16} {value[:60]:<60} -> {t.verdict:<17} {','.join(t.best):<36} "
+              f"{'right' if t.right else 'WRONG':<6} shrink {shrink:>6} ({t.seconds:.0f} s)", flush=True)  # fmt: skip
 
     res = run_blindtest(
-        s, args.trials, args.null, args.seed, ids, {"dx_mm": args.dx_mm}, progress, backend=args.backend
-    )
+        s, args.per_case, args.null, args.seed, _ids(args.effects), None, progress, truth=args.truth,
+        cases=_ids(args.cases), backend=args.backend,
+    )  # fmt: skip
+    sm = res.summary()
     print(res.table())
-    print(f"top-1 accuracy: {100 * res.top1_accuracy:.0f} % of {len(res.effect_trials)} trials with an effect")
-    print(f"false alarms on null trials: {res.false_alarms} of {len(res.null_trials)}")
-    print(f"median held-out shrink of the residual RMS: {100 * res.median_shrink:.0f} %")
-    print(f"seed {args.seed}, {args.trials} trials per effect, {args.null} null trials, {args.backend} backend")
+    print(f"top-1 accuracy: {100 * sm['top1_accuracy']:.0f} % of {sm['effect_trials']} trials with a catalogued cause "
+          f"(exact set: {100 * sm['exact_accuracy']:.0f} %)")  # fmt: skip
+    print(f"false alarms on null trials: {sm['false_alarms']} of {sm['null_trials']}")
+    if sm["unexplainable_trials"]:
+        print(f"causes outside the catalogue not called a confident effect: {sm['unexplainable_right']} of "
+              f"{sm['unexplainable_trials']}")  # fmt: skip
+    print(f"median held-out shrink of the residual RMS: {100 * sm['median_heldout_shrink']:.0f} %")
+    print(f"truth {args.truth}, seed {args.seed}, {args.per_case} per case, {args.null} null trials, "
+          f"{args.backend} diagnosis")  # fmt: skip
     if args.json:
-        write_json(
-            args.json,
-            {
-                "seed": args.seed,
-                "backend": args.backend,
-                "top1_accuracy": res.top1_accuracy,
-                "false_alarms": res.false_alarms,
-                "null_trials": len(res.null_trials),
-                "median_heldout_shrink": res.median_shrink,
-                "trials": [t.__dict__ for t in res.trials],
-            },
-        )
+        write_json(args.json, {**sm, "seed": args.seed, "backend": args.backend,
+                               "trials": [t.__dict__ for t in res.trials]})  # fmt: skip
     return 0
 
 
@@ -150,105 +151,65 @@ def add_subcommands(sub) -> None:
     Every option has a help text with its unit (or "no unit"); the formatter appends the default.
     """
     fmt = argparse.ArgumentDefaultsHelpFormatter
-    backends = ("reduced", "1d", "3d")
+    backends = ("1d", "3d")
     d = sub.add_parser(
         "diagnose", help="diagnose the sim-to-real gap against a measurement folder", formatter_class=fmt
     )
     d.add_argument("spec", help="spec file (TOML)")
-    d.add_argument("--measured", required=True, help="measurement folder (DESIGN 4.1); a path, required")
+    d.add_argument("--measured", required=True, help="measurement folder (docs/formats.md); a path, required")
     d.add_argument("--out", required=True, help="report folder, replaced atomically; a path, required")
-    d.add_argument("--dx-mm", type=float, default=10.0, help="largest thermal cell of the reduced diagnosis model [mm]")
-    d.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)")
+    d.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all)")
     d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check (flag, no unit)")
-    d.add_argument(
-        "--backend",
-        choices=backends,
-        default="3d",
-        help="forward model (no unit): the project's 3D thermal + reduce + beam stages (coarse mesh "
-        "14/6 mm, operator grid; about 2 min for 4 tests and 10 effects), its 1D thermal fast "
-        "path + beam, or the reduced thermal-elastic network (seconds)",
-    )
-    d.add_argument(
-        "--verify",
-        choices=("1d", "3d"),
-        help="refit the diagnosed effect on the project's 1D or 3D thermal + beam stages (no unit; None: no refit)",
-    )
-    d.add_argument(
-        "--no-plots",
-        action="store_true",
-        help="write report.md and report.json without the residual plots (flag, no unit)",
-    )
+    d.add_argument("--backend", choices=backends, default="3d",
+                   help="forward model (no unit): the project's 3D thermal + reduce + beam stages on a coarse "
+                        "mesh (sensors read at their surface points), or its 1D thermal model + beam (section "
+                        "means)")  # fmt: skip
+    d.add_argument("--no-plots", action="store_true",
+                   help="write report.md and report.json without the residual plots (flag, no unit)")  # fmt: skip
     d.set_defaults(func=cmd_diagnose)
 
-    s = sub.add_parser("synth", help="write a synthetic measurement campaign with hidden effects", formatter_class=fmt)
+    s = sub.add_parser("synth", help="write a synthetic measurement campaign with a hidden cause", formatter_class=fmt)
     s.add_argument("spec", help="spec file (TOML)")
-    s.add_argument(
-        "--effect",
-        action="append",
-        metavar="ID=VALUE",
-        help="an effect switched on, VALUE in its parameter's unit: W, K, um, or a factor or share "
-        "with no unit (e.g. table_heat=5 is 5 W; repeatable; None: no effect)",
-    )
-    s.add_argument(
-        "--perturb",
-        action="append",
-        metavar="FIELD=VALUE",
-        help="change a spec field of the truth, VALUE in the unit its name ends with, e.g. [mm] for "
-        "nut1.length_mm (repeatable; None: no change)",
-    )
+    s.add_argument("--truth", choices=("effect", "spec"), default="effect",
+                   help="how the truth is made (no unit): catalogued effects in the forward model on a finer "
+                        "mesh, or physical spec changes (--perturb, --case) through the public pipeline with "
+                        "the sensors read from the 3D field")  # fmt: skip
+    s.add_argument("--effect", action="append", metavar="ID=VALUE",
+                   help="an effect switched on (truth effect), VALUE in its parameter's unit: W, K, um, mm, or a "
+                        "factor or share with no unit (e.g. table_heat=5 is 5 W; repeatable; None: no "
+                        "effect)")  # fmt: skip
+    s.add_argument("--perturb", action="append", metavar="FIELD=VALUE",
+                   help="change a spec field of the truth, VALUE in the unit its name ends with, e.g. [mm] for "
+                        "nut1.length_mm (repeatable; None: no change)")  # fmt: skip
+    s.add_argument("--case", help="a physical truth case of the blind check (no unit; its magnitude drawn with "
+                                  "--seed; None: no case)")  # fmt: skip
     s.add_argument("--seed", type=int, default=0, help="seed of the noise and nuisance draws (integer, no unit)")
     s.add_argument("--out", required=True, help="measurement folder to write; a path, required")
-    s.add_argument("--truth", help="file recording the hidden truth (JSON path; None: not written)")
+    s.add_argument("--truth-file", help="file recording the hidden truth (JSON path; None: not written)")
     s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K", help="std of the temperature noise [K]")
-    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um", help="std of the displacement noise [um]")
-    s.add_argument(
-        "--no-jitter", action="store_true", help="keep the nuisance parameters at their nominal values (flag, no unit)"
-    )
-    s.add_argument(
-        "--backend",
-        choices=backends,
-        default="3d",
-        help="truth model (no unit): the project's 3D or 1D stages at half the diagnosis's mesh and "
-        "element sizes, or the reduced network on 2 mm cells",
-    )
+    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um",
+                   help="std of the displacement noise [um]")  # fmt: skip
+    s.add_argument("--no-jitter", action="store_true",
+                   help="keep the nuisance material data at their nominal values (flag, no unit)")  # fmt: skip
+    s.add_argument("--temperature-tests", help="comma-separated ids of the tests with temperature readings "
+                                               "(no unit; None: every test)")  # fmt: skip
+    s.add_argument("--backend", choices=backends, default="3d",
+                   help="model of an effect truth (no unit): 3D stages on the spec's own mesh, or the 1D model "
+                        "at half the beam element")  # fmt: skip
     s.set_defaults(func=cmd_synth)
 
-    b = sub.add_parser(
-        "blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt
-    )
+    b = sub.add_parser("blindtest", help="hidden causes through synth and diagnose: confusion matrix",
+                       formatter_class=fmt)  # fmt: skip
     b.add_argument("--spec", default=str(DEFAULT_SPEC), help="spec the trials run on (TOML path)")
-    b.add_argument("--trials", type=int, default=3, help="trials per effect (count)")
-    b.add_argument("--null", type=int, default=6, help="null trials, no effect hidden (count)")
-    b.add_argument(
-        "--seed", type=int, default=0, help="seed of the draws of effects, magnitudes and noise (integer, no unit)"
-    )
-    b.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)")
-    b.add_argument("--dx-mm", type=float, default=10.0, help="largest thermal cell of the reduced diagnosis model [mm]")
-    b.add_argument(
-        "--backend",
-        choices=backends,
-        default="reduced",
-        help="model of the truth (finer) and of the diagnosis (no unit): reduced network, or the "
-        "project's 1D or 3D thermal + beam stages",
-    )
+    b.add_argument("--truth", choices=("spec", "effect"), default="spec",
+                   help="truths by physical spec changes through the public pipeline, or by catalogued effects "
+                        "in the forward model (no unit)")  # fmt: skip
+    b.add_argument("--per-case", type=int, default=2, help="trials per truth case or effect (count)")
+    b.add_argument("--null", type=int, default=4, help="null trials, nothing hidden (count)")
+    b.add_argument("--seed", type=int, default=0,
+                   help="seed of the draws of cases, magnitudes and noise (integer, no unit)")  # fmt: skip
+    b.add_argument("--cases", help="comma-separated truth cases (truth spec; no unit; None: all)")
+    b.add_argument("--effects", help="comma-separated effect ids (truth effect; no unit; None: all)")
+    b.add_argument("--backend", choices=backends, default="3d", help="model of the diagnosis (no unit)")
     b.add_argument("--json", help="write the trials and figures to this file (JSON path; None: not written)")
     b.set_defaults(func=cmd_blindtest)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Standalone entry: the three gap commands, exit 2 on bad input."""
-    p = argparse.ArgumentParser(prog="ballscrew-gap")
-    p.add_argument("--verbose", "-v", action="store_true")
-    sub = p.add_subparsers(dest="command", required=True)
-    add_subcommands(sub)
-    args = p.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
-    try:
-        return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

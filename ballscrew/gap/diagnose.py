@@ -1,16 +1,25 @@
-"""The sim-to-real gap diagnosis: where, which effect, how far (DESIGN 5).
+"""The sim-to-real gap diagnosis: where, which effect, how far (docs/diagnosis.md).
 
 :func:`diagnose` fits every catalogued effect alone (bounded least squares on residuals
-normalised by the measurement std), ranks them by BIC, adds effects greedily while they pay
-(Delta BIC >= 6), reports effects that the data cannot tell apart as indistinguishable (with the
-measurement that would separate them), and measures the shrink of the residual on the fitted
-data and on held-out tests (leave one test out).
+normalised by the measurement std and whitened by the model covariance of :mod:`.problem`),
+ranks them by BIC, and decides honestly:
 
-Model covariance.  The material data are known within stated tolerances (:mod:`gap.nuisance`)
-and the diagnosis runs a coarse discretisation; both are carried as a covariance of the
-predictions, Sigma = I + sum_k j_k j_k^T / 3 + d d^T (uniform nuisance within +-tol has variance
-tol^2/3; d the change from halving the cell size), in units of the measurement std.  Residuals
-are whitened with its Cholesky factor, so chi2 and BIC stay on the measurement-noise scale.
+- an effect that lowers BIC by less than ``threshold`` is noise; with none, the verdict is
+  ``none`` (chi2 within the noise) or ``unexplained``;
+- an effect whose best fit lies at a bound of its physical range is never the answer: it "would
+  need more than its physical range"; nor is one the data cannot identify (a flat profile);
+  the next one is tried;
+- forward selection adds effects while they pay; the verdict ``effect`` names the whole set it
+  needed;
+- effects the data cannot tell apart from the top one make the verdict ``indistinguishable``,
+  with the measurement that would separate them;
+- a best set that leaves chi2 above the noise (with the model covariance re-evaluated at the
+  fitted state) makes it ``unexplained``.
+
+How far: the residual before and after on the fitted data, and for the leading effects on
+held-out tests (fit on all tests but one, predict that one).  Where: residuals per sensor and
+load step, the displacement residual's offset, slope and curvature, and the stage split by
+substituting the measured temperatures, on the tests that have temperature readings.
 """
 
 from __future__ import annotations
@@ -20,21 +29,27 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import cholesky, solve_triangular
 
 from . import effects as fx
-from .forward import ForwardModel, measured_profiles
+from .forward import DIAGNOSIS_MESH_MM, ForwardModel, measured_profiles
+from .layout import describe_points, temperature_points_mm
 from .measurements import Campaign
-from .nuisance import NUISANCE
-from .pipeline_backend import make_model
+from .problem import FitProblem, params_of, to_effects
 from .stats import STRONG_EVIDENCE, chi2_above_noise, fit_bounded, forward_selection, noise_limit
 from .where import decomposition_rows, load_step_rows, sensor_rows, stage_share
 
 log = logging.getLogger(__name__)
 
-DIAGNOSIS_DX_MM = 10.0
 CORRELATED = 0.9  # |rho| above which two effects' parameters are called strongly correlated
 CLOSE_BIC = 2.0  # BIC difference below which the data do not prefer one effect (Kass & Raftery)
+HELDOUT_TOP = 3  # effects of the ranking (besides the verdict's) checked on held-out tests
+SCAN = 9  # start-scan points of each single-effect fit
+SELECTION_CANDIDATES = 6  # leading valid effects forward selection may add
+# effects that add or move heat: fitted far from the operating point the responses linearise
+# about, so the leading ones are refitted with the thermal stage made exact at their fit
+SOURCE_EFFECTS = ("heat_partition", "table_heat", "bearing_heat", "heat_distribution", "preload_error")
+REFINE_TOP = 3  # leading effects refitted with the model covariance (and linearisation) at their fit
+REFINE_ROUNDS = 2
 
 
 @dataclass(frozen=True)
@@ -42,9 +57,10 @@ class EffectRow:
     """One effect fitted alone (a ``ranking`` row of report.json).
 
     RMS values are of the residuals normalised by the measurement std after the nuisance
-    calibration (:meth:`_Problem.calibrated`); ``heldout_*`` leave one test out (fit on the
-    others, nuisances calibrated on the others, predict it); ``*_K`` and ``*_um`` are the same
-    residuals in physical units; ``rms_raw_*`` without the calibration.
+    calibration (:meth:`FitProblem.calibrated`); ``heldout_*`` leave one test out (None when not
+    computed: fewer than two tests, ``heldout=False``, or an effect ranked below the checked
+    ones); ``*_K`` and ``*_um`` are the same residuals in physical units; ``rms_raw_*`` without
+    the calibration.  ``at_bound`` names the parameters at a bound of their physical range.
     """
 
     effect: str
@@ -53,23 +69,31 @@ class EffectRow:
     delta_bic: float
     rms_before: float
     rms_after: float
-    heldout_rms_before: float
-    heldout_rms_after: float
+    heldout_rms_before: float | None
+    heldout_rms_after: float | None
     rms_K_before: float
     rms_K_after: float
     rms_um_before: float
     rms_um_after: float
-    rms_raw_before: float  # without the nuisance calibration
+    rms_raw_before: float
     rms_raw_after: float
-    heldout_rms_K_before: float
-    heldout_rms_K_after: float
-    heldout_rms_um_before: float
-    heldout_rms_um_after: float
+    heldout_rms_K_before: float | None
+    heldout_rms_K_after: float | None
+    heldout_rms_um_before: float | None
+    heldout_rms_um_after: float | None
     chi2: float
     converged: bool
+    at_bound: list
+    identifiable: bool
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
+
+    @property
+    def heldout_shrink(self) -> float | None:
+        if self.heldout_rms_before is None or not self.heldout_rms_before > 0:
+            return None
+        return 1.0 - self.heldout_rms_after / self.heldout_rms_before
 
 
 @dataclass(frozen=True)
@@ -78,7 +102,7 @@ class Diagnosis:
     best: list
     ranking: list  # EffectRow, best first
     where: dict
-    selection: list  # [{effects, params, param_std, delta_bic}]
+    selection: list  # [{effects, params, param_std, delta_bic, chi2}]
     separating: dict | None
     n: int
     chi2_before: float
@@ -90,10 +114,15 @@ class Diagnosis:
     best_um: np.ndarray | None
     best_fit: dict = field(default_factory=dict)
     timings_s: dict = field(default_factory=dict)
-    verification: dict | None = None
+    model: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    heldout: bool = True
+
+    def row(self, effect: str) -> EffectRow:
+        return next(r for r in self.ranking if r.effect == effect)
 
     def to_json(self) -> dict:
-        """The report.json structure (DESIGN 5 names; extra keys added, never renamed)."""
+        """The report.json structure (interface names; keys added, never renamed)."""
         return {
             "verdict": self.verdict,
             "best": list(self.best),
@@ -106,94 +135,240 @@ class Diagnosis:
             "chi2_after": self.chi2_after,
             "noise_level": self.noise_level,
             "timings_s": self.timings_s,
-            "verification": self.verification,
+            "model": self.model,
+            "notes": self.notes,
+            "heldout_computed": self.heldout,
+            "best_fit": self.best_fit,
         }
 
 
-class _Problem:
-    """Data, whitening and parameter maps shared by every fit of one diagnosis."""
-
-    def __init__(self, fm: ForwardModel, campaign: Campaign, dx_mm: float, backend: str = "reduced"):
-        self.fm, self.c, self.backend = fm, campaign, backend
-        self.y = np.concatenate([campaign.temperatures.T_C, campaign.displacement.displacement_um])
-        self.sig = np.concatenate([campaign.temperatures.std_C, campaign.displacement.std_um])
-        self.nT = len(campaign.temperatures)
-        self.dx_mm = dx_mm
-        p0 = fm.predict(None)
-        self.p0 = np.concatenate([p0.T_C, p0.displacement_um])
-        self.Jn = self.nuisance_columns(None)
-        self.Sigma = np.eye(len(self.y)) + self.Jn @ self.Jn.T
-
-    def nuisance_columns(self, effects: dict | None) -> np.ndarray:
-        """Prediction changes per nuisance (1 std of a uniform within the tolerance) and from
-        halving the cell size, at the state ``effects``, in units of the measurement std, (n, m)."""
-        fm, campaign, dx_mm = self.fm, self.c, self.dx_mm
-        p = self.predict(effects)
-        cols = []
-        mesh = getattr(fm, "mesh", None)
-        for name, (_, tol) in NUISANCE.items():
-            pk = make_model(self.backend, fm.base_spec, campaign, dx_mm, {name: tol}, mesh).predict(effects)
-            cols.append((np.concatenate([pk.T_C, pk.displacement_um]) - p) / self.sig / np.sqrt(3.0))
-        if self.backend == "reduced":
-            ph = ForwardModel(fm.base_spec, campaign, dx_mm=0.5 * dx_mm).predict(effects)
-            cols.append((np.concatenate([ph.T_C, ph.displacement_um]) - p) / self.sig)
-        return np.column_stack(cols)
-
-    def calibrated(
-        self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray, Jn: np.ndarray | None = None
-    ) -> np.ndarray:
-        """Residuals z[evaluate] after the nuisance calibration learnt on z[train].
-
-        nu = argmin |z_train + J_train nu|^2 + |nu|^2 (the nuisances within their tolerances;
-        profiling nu out of this is the whitened chi2, Woodbury), applied to the evaluated rows.
-        """
-        Jn = self.Jn if Jn is None else Jn
-        J = Jn[train]
-        nu = -np.linalg.solve(J.T @ J + np.eye(J.shape[1]), J.T @ z[train])
-        return z[evaluate] + Jn[evaluate] @ nu
-
-    def rows(self, camp: Campaign) -> np.ndarray:
-        mT = np.isin(self.c.temperatures.test_id, list(camp.test_ids))
-        mD = np.isin(self.c.displacement.test_id, list(camp.test_ids))
-        return np.concatenate([np.nonzero(mT)[0], self.nT + np.nonzero(mD)[0]])
-
-    def whitener(self, idx: np.ndarray, Jn: np.ndarray | None = None):
-        S = self.Sigma[np.ix_(idx, idx)] if Jn is None else np.eye(len(idx)) + Jn[idx] @ Jn[idx].T
-        L = cholesky(S, lower=True)
-        return lambda z: solve_triangular(L, z, lower=True)
-
-    def predict(self, effects: dict, camp: Campaign | None = None) -> np.ndarray:
-        p = self.fm.predict(effects, campaign=camp)
-        return np.concatenate([p.T_C, p.displacement_um])
+def _rms(z) -> float | None:
+    return float(np.sqrt(np.mean(np.square(z)))) if len(z) else None
 
 
-def _params(ids):
-    ps = [(eid, p) for eid in ids for p in fx.get(eid).params]
-    return ps
+class _Fitter:
+    """Bounded fits of sets of effects on all tests or a subset (held out)."""
+
+    def __init__(self, P: FitProblem, spec, scan: int):
+        self.P, self.spec, self.scan = P, spec, scan
+
+    def fit(self, ids, camp: Campaign | None = None, x0=None, scan: int = 0, Jn=None):
+        P = self.P
+        ps = params_of(ids)
+        idx = P.all if camp is None else P.rows(camp)
+        Wi = P.W if (camp is None and Jn is None) else P.whitener(idx, Jn)
+        y, sig = P.y[idx], P.sig[idx]
+
+        def resid(x):
+            return Wi((P.predict(to_effects(ps, x), camp) - y) / sig)
+
+        off = [fx.get(eid).off(self.spec)[p.name] for eid, p in ps]
+        start = off if x0 is None else x0
+        lower, upper, scale = ([getattr(p, a) for _, p in ps] for a in ("lower", "upper", "scale"))
+        return ps, fit_bounded(resid, start, lower, upper, scale, scan=scan, off=off)
+
+    def singles(self, ids, progress=None) -> dict:
+        out = {}
+        for k, eid in enumerate(ids):
+            out[eid] = self.fit([eid], scan=self.scan)
+            log.info("%s: chi2 %.1f, BIC %.1f", eid, out[eid][1].chi2, out[eid][1].bic)
+            if progress is not None:
+                progress("single-effect fits", k + 1, len(ids))
+        return out
 
 
-def _to_effects(ps, x) -> dict:
-    out: dict = {}
-    for (eid, p), v in zip(ps, x):
-        out.setdefault(eid, {})[p.name] = float(v)
+def _refine(P: FitProblem, F: _Fitter, singles: dict, order: list, chi2_0: float, threshold: float):
+    """Refit the leading significant effects at their own state: the model covariance re-evaluated
+    there (the nuisances' and the mesh's scatter grow with the heat and with what the effect reads)
+    and, for effects that add or move heat, the thermal stage made exact there
+    (:meth:`ForwardModel.linearised`).  Returns (effect -> state to linearise at or None,
+    effect -> covariance columns)."""
+    states, covs = {}, {}
+    for e in [e for e in order[:REFINE_TOP] if chi2_0 - singles[e][1].bic >= threshold]:
+        for _ in range(REFINE_ROUNDS):
+            state = to_effects(*_pair(singles, e))
+            lin = state if e in SOURCE_EFFECTS else None
+            with P.fm.linearised(lin):
+                covs[e] = P.nuisance_columns(state)
+                singles[e] = F.fit([e], x0=singles[e][1].x, Jn=covs[e])
+        states[e] = to_effects(*_pair(singles, e)) if e in SOURCE_EFFECTS else None
+        log.info("%s refitted at its own state: %s", e, to_effects(*_pair(singles, e)))
+    return states, covs
+
+
+def _decide(P: FitProblem, F: _Fitter, singles: dict, order: list, chi2_0: float, threshold: float,
+            states: dict, covs: dict) -> dict:  # fmt: skip
+    """Verdict, best set, selection steps, twins and notes (see the module docstring)."""
+    n = len(P.y)
+    gain = {e: chi2_0 - singles[e][1].bic for e in order}
+    significant = [e for e in order if gain[e] >= threshold]
+    out = {"verdict": None, "best": [], "selection": [], "twins": [], "final": None, "notes": []}
+    beyond = [e for e in significant if singles[e][1].any_at_bound]
+    flat = [e for e in significant if e not in beyond and not singles[e][1].all_identifiable]
+    for e in beyond:
+        ps, f = singles[e]
+        names = [p.name for (_, p), b in zip(ps, f.at_bound) if b]
+        out["notes"].append(f"{e} would need more than its physical range ({', '.join(names)} at its bound)")
+    out["notes"] += [f"{e} is not identifiable on these data (flat profile)" for e in flat]
+    valid = [e for e in significant if e not in beyond and e not in flat]
+    if not valid:
+        out["verdict"] = "unexplained" if (significant or chi2_above_noise(chi2_0, n)) else "none"
+        if significant:
+            out["notes"].append("no catalogued effect within its physical range explains the gap")
+        return out
+    top = valid[0]
+
+    def fit_set(ids):
+        x0 = [v for e in ids for v in singles[e][1].x]
+        return F.fit(ids, x0=x0, Jn=covs.get(top))[1]
+
+    # the candidates of forward selection: the leading valid effects (one that alone explains little
+    # does not pay as a second effect; each candidate costs a joint fit per step)
+    with P.fm.linearised(states.get(top)):
+        steps = forward_selection(fit_set, [top], valid[:SELECTION_CANDIDATES], singles[top][1], threshold)
+    for ids, f, _ in steps:
+        ps = params_of(ids)
+        out["selection"].append(
+            {"effects": ids, "params": to_effects(ps, f.x), "param_std": to_effects(ps, f.std),
+             "delta_bic": float(chi2_0 - f.bic), "chi2": f.chi2}
+        )  # fmt: skip
+    final_ids, final = steps[-1][0], steps[-1][1]
+    out["final"] = to_effects(params_of(final_ids), final.x)
+    with P.fm.linearised(states.get(top)):
+        out["twins"] = _twins(F, singles, top, valid[1:], threshold, covs.get(top)) if len(final_ids) == 1 else []
+    # the nuisance scatter grows with the heat: judge what is left with the covariance at the fit
+    Jb = P.nuisance_columns(out["final"])
+    with P.fm.linearised(out["final"] if any(e in SOURCE_EFFECTS for e in final_ids) else None):
+        out["chi2_after"] = P.chi2(P.z(out["final"]), Jb)
+    if chi2_above_noise(out["chi2_after"], n, final.k):
+        out["verdict"] = "unexplained"
+        out["notes"].append(f"the best set {final_ids} leaves chi2 = {out['chi2_after']:.1f} above the noise")
+    elif out["twins"]:
+        out["verdict"], out["best"] = "indistinguishable", [top, out["twins"][0][0]]
+    else:
+        out["verdict"], out["best"] = "effect", list(final_ids)
     return out
 
 
-def _rms(z) -> float:
-    return float(np.sqrt(np.mean(np.square(z)))) if len(z) else float("nan")
+def _twins(F: _Fitter, singles: dict, top: str, others: list, threshold: float, Jn=None) -> list:
+    """Effects the data cannot tell apart from ``top``: (id, |rho|) by BIC closeness or correlation."""
+    fA = singles[top][1]
+    out = []
+    for e in others:
+        fB = singles[e][1]
+        if fB.bic - fA.bic >= threshold:
+            continue
+        ps, fj = F.fit([top, e], x0=list(fA.x) + list(fB.x), Jn=Jn)
+        k = len(fA.x)
+        rho = float(np.max(np.abs(fj.corr[:k, k:])))
+        if fB.bic - fA.bic < CLOSE_BIC or rho > CORRELATED:
+            out.append((e, rho))
+    return out
+
+
+def _heldout(P: FitProblem, F: _Fitter, eid: str, f, z0, Jn=None) -> tuple:
+    """Held-out residuals before and after with ``eid`` (leave one test out), and their indices."""
+    ps = params_of([eid])
+    hb, ha, hi = [], [], []
+    for t in P.c.test_ids:
+        rest = P.c.without(t)
+        tr, ev = P.rows(rest), P.rows(P.c.subset([t]))
+        _, fl = F.fit([eid], camp=rest, x0=f.x, Jn=None if Jn is None else Jn)
+        zl = P.z(to_effects(ps, fl.x))
+        ha.append(P.calibrated(zl, tr, ev, Jn))
+        hb.append(P.calibrated(z0, tr, ev))
+        hi.append(ev)
+    return np.concatenate(hb), np.concatenate(ha), np.concatenate(hi)
+
+
+def _row(P: FitProblem, F: _Fitter, eid: str, single, chi2_0: float, z0, heldout: bool, Jn=None) -> EffectRow:
+    ps, f = single
+    ze = P.z(to_effects(ps, f.x))
+    c0, ce = P.calibrated(z0, P.all, P.all), P.calibrated(ze, P.all, P.all, Jn)
+    sT, sU, nT = P.sig[: P.nT], P.sig[P.nT :], P.nT
+    ho = dict.fromkeys(("b", "a", "Kb", "Ka", "ub", "ua"))
+    if heldout:
+        hb, ha, hi = _heldout(P, F, eid, f, z0, Jn)
+        isT, s = hi < nT, P.sig[hi]
+        ho = {"b": _rms(hb), "a": _rms(ha), "Kb": _rms((hb * s)[isT]), "Ka": _rms((ha * s)[isT]),
+              "ub": _rms((hb * s)[~isT]), "ua": _rms((ha * s)[~isT])}  # fmt: skip
+    return EffectRow(
+        effect=eid,
+        params={p.name: float(v) for (_, p), v in zip(ps, f.x)},
+        param_std={p.name: float(s) for (_, p), s in zip(ps, f.std)},
+        delta_bic=float(chi2_0 - f.bic),
+        rms_before=_rms(c0), rms_after=_rms(ce),
+        heldout_rms_before=ho["b"], heldout_rms_after=ho["a"],
+        rms_K_before=_rms(c0[:nT] * sT), rms_K_after=_rms(ce[:nT] * sT),
+        rms_um_before=_rms(c0[nT:] * sU), rms_um_after=_rms(ce[nT:] * sU),
+        rms_raw_before=_rms(z0), rms_raw_after=_rms(ze),
+        heldout_rms_K_before=ho["Kb"], heldout_rms_K_after=ho["Ka"],
+        heldout_rms_um_before=ho["ub"], heldout_rms_um_after=ho["ua"],
+        chi2=f.chi2, converged=f.converged,
+        at_bound=[p.name for (_, p), b in zip(ps, f.at_bound) if b],
+        identifiable=f.all_identifiable,
+    )  # fmt: skip
+
+
+def _where(fm: ForwardModel, campaign: Campaign, spec, best_fx: dict | None) -> tuple[dict, object, object]:
+    """Residuals, decomposition and the stage split (tests with temperature readings only)."""
+    base = fm.predict(None)
+    with_T = campaign.has_temperatures
+    where = {
+        "sensors": sensor_rows(campaign, base.T_C),
+        "load_steps": load_step_rows(campaign, base.displacement_um),
+        "decomposition": decomposition_rows(campaign, base.displacement_um),
+    }
+    if with_T:
+        sub_c = campaign.subset(with_T)
+        rows = np.isin(campaign.displacement.test_id, list(with_T))
+        sub = fm.predict(None, measured=measured_profiles(campaign, base.profiles, fm.spec))
+        share = stage_share(sub_c, base.displacement_um[rows], sub.displacement_um[rows])
+        share["tests"] = list(with_T)
+        share["note"] = f"from the {len(with_T)} of {len(campaign.tests)} tests with temperature readings"
+    else:
+        share = {"thermal": None, "structural": None, "tests": [],
+                 "note": "not determined: no test has temperature readings to substitute"}  # fmt: skip
+    where["stage_share"] = share
+    best = None
+    if best_fx:
+        with fm.linearised(best_fx if any(e in SOURCE_EFFECTS for e in best_fx) else None):
+            best = fm.predict(best_fx)
+        where["sensors_after"] = sensor_rows(campaign, best.T_C)
+        where["decomposition_after"] = decomposition_rows(campaign, best.displacement_um)
+    return where, base, best
+
+
+def _model_info(fm: ForwardModel, spec, campaign) -> dict:
+    info = {"backend": fm.kind, "sensor_points": describe_points(temperature_points_mm(fm.spec, campaign), campaign)}
+    d = fm.spec.sensors.displacement
+    from beam.sensor import sensor_points_mm
+
+    x_n, x_s = sensor_points_mm(fm.spec)
+    info["displacement_sensor"] = {"nut_x_mm": x_n, "screw_x_mm": x_s, "offset_um": d.offset_um,
+                                   "fixture_length_mm": d.fixture_length_mm,
+                                   "fixture_temperature": d.fixture_temperature or "air"}  # fmt: skip
+    if fm.kind == "3d":
+        info.update(mesh_size_mm=DIAGNOSIS_MESH_MM[0], nut_size_mm=DIAGNOSIS_MESH_MM[1],
+                    nodes=fm.mesh.n_nodes, tetrahedra=fm.mesh.n_tets,
+                    reads="surface points from the 3D field where the layout gives them, "
+                          "else section means")  # fmt: skip
+    else:
+        info.update(beam_element_mm=fm.spec.beam.element_size_mm,
+                    reads="section means only (the 1D model has no surface points)")  # fmt: skip
+    return info
 
 
 def diagnose(
     spec,
     campaign: Campaign,
-    dx_mm: float = DIAGNOSIS_DX_MM,
+    backend: str = "3d",
     effect_ids=fx.EFFECT_IDS,
     threshold: float = STRONG_EVIDENCE,
     heldout: bool = True,
-    backend: str = "reduced",
     mesh=None,
-    scan: int = 13,
-    verify: str | None = None,
+    scan: int = SCAN,
+    progress=None,
 ) -> Diagnosis:
     """Diagnose the gap between ``spec``'s model and ``campaign``.
 
@@ -201,280 +376,75 @@ def diagnose(
     ----------
     spec : spec.Spec
     campaign : Campaign
-        validated measurements (:func:`gap.measurements.load_campaign`).
-    dx_mm : float
-        thermal cell size of the diagnosis model [mm].
-    effect_ids : sequence of str
-        catalogue effects to consider (DESIGN 5 ids).
-    threshold : float
-        Delta BIC an effect must reach to count (6: strong evidence).
-    heldout : bool
-        run the leave-one-test-out check for every effect.
-    backend : str
-        forward model: "reduced" (:class:`gap.forward.ForwardModel`, fast, the default), "1d" or
-        "3d" (:class:`gap.pipeline_backend.PipelineForwardModel`: the project's stages).
-    mesh : TetMesh, optional
-        a mesh of ``spec`` for the "3d" backend (default: a coarse one is made).
-    scan : int
-        grid points of the start scan of each single-effect fit.
-    verify : str, optional
-        "1d" or "3d": refit the diagnosed effects on the project's stages
-        (:func:`verify_on_pipeline`) and report the residual there before and after.
+        validated measurements (:func:`ballscrew.gap.measurements.load_campaign`).
+    backend : "3d" (the project's 3D thermal + reduce + beam, default) or "1d" (1D thermal + beam)
+    effect_ids : catalogue effects to consider
+    threshold : Delta BIC an effect must reach to count (6: strong evidence)
+    heldout : run the leave-one-test-out check of the leading effects
+    mesh : TetMesh, optional, a coarse mesh of ``spec`` for the 3D backend
+    scan : start-scan points of each single-effect fit
+    progress : callable(stage, done, total), optional
     """
     t0 = time.perf_counter()
-    timings = {}
-    for e in effect_ids:
-        fx.get(e)
-    fm = make_model(backend, spec, campaign, dx_mm, None, mesh)
-    P = _Problem(fm, campaign, dx_mm, backend)
-    all_idx = np.arange(len(P.y))
-    W = P.whitener(all_idx)
-    n = len(P.y)
-    z0 = (P.p0 - P.y) / P.sig
-    chi2_0 = float(np.sum(W(z0) ** 2))
-    timings["setup"] = time.perf_counter() - t0
+    ids = fx.check_ids(effect_ids)
+    fm = ForwardModel(spec, campaign, backend, mesh=mesh)
+    P = FitProblem(fm, campaign, progress)
+    F = _Fitter(P, fm.spec, scan)
+    z0 = P.z(None)
+    chi2_0 = P.chi2(z0)
+    timings = {"setup": time.perf_counter() - t0}
 
-    def fit_on(ids, camp=None, x0=None, scan=0, Jn=None):
-        ps = _params(ids)
-        idx = all_idx if camp is None else P.rows(camp)
-        Wi = W if (camp is None and Jn is None) else P.whitener(idx, Jn)
-        y, sig = P.y[idx], P.sig[idx]
-
-        def resid(x):
-            return Wi((P.predict(_to_effects(ps, x), camp) - y) / sig)
-
-        start = [fx.get(eid).off(spec)[p.name] for eid, p in ps] if x0 is None else x0
-        return ps, fit_bounded(
-            resid, start, [p.lower for _, p in ps], [p.upper for _, p in ps], [p.scale for _, p in ps], scan=scan
-        )
-
-    # ---- every effect alone
-    singles: dict[str, tuple] = {}
-    Jfit: dict[str, np.ndarray] = {}
     t1 = time.perf_counter()
-    for eid in effect_ids:
-        ps, f = fit_on([eid], scan=scan)
-        # the nuisance scatter depends on the state (more heat, more scatter): re-evaluate the
-        # model covariance at the fit and refit (the profiled chi2 of the linearised nuisances)
-        Jfit[eid] = P.nuisance_columns(_to_effects(ps, f.x))
-        ps, f = fit_on([eid], x0=f.x, Jn=Jfit[eid])
-        singles[eid] = (ps, f)
-        log.info("%s: chi2 %.1f -> %.1f (dBIC %.1f)", eid, chi2_0, f.chi2, chi2_0 - f.bic)
+    singles = F.singles(ids, progress)
+    order = sorted(ids, key=lambda e: singles[e][1].bic)
+    states, covs = _refine(P, F, singles, order, chi2_0, threshold)
+    # ranked by BIC, each refined effect's under the covariance at its own state; Delta BIC is
+    # against the null model's chi2 under the nominal covariance, one baseline for all
+    order = sorted(ids, key=lambda e: singles[e][1].bic)
     timings["single_fits"] = time.perf_counter() - t1
-    order = sorted(effect_ids, key=lambda e: singles[e][1].bic)
 
-    # ---- how far: normalised and physical RMS, on the fitted data and held out
     t1 = time.perf_counter()
-    rows = []
-    nT = P.nT
-    for eid in order:
-        ps, f = singles[eid]
-        eff = _to_effects(ps, f.x)
-        pe = P.predict(eff)
-        ze = (pe - P.y) / P.sig
-        Je = Jfit[eid]
-        c0 = P.calibrated(z0, all_idx, all_idx)
-        ce = P.calibrated(ze, all_idx, all_idx, Je)
-        ho_before, ho_after, ho_idx = c0, ce, all_idx
-        if heldout and len(campaign.tests) > 1:
-            hb, ha, hi = [], [], []
-            for t in campaign.test_ids:
-                rest = campaign.without(t)
-                _, fl = fit_on([eid], camp=rest, x0=f.x, Jn=Je)
-                tr, ev = P.rows(rest), P.rows(campaign.subset([t]))
-                zl = (P.predict(_to_effects(ps, fl.x)) - P.y) / P.sig
-                ha.append(P.calibrated(zl, tr, ev, Je))
-                hb.append(P.calibrated(z0, tr, ev))
-                hi.append(ev)
-            ho_before, ho_after, ho_idx = np.concatenate(hb), np.concatenate(ha), np.concatenate(hi)
-        isT = ho_idx < nT
-        ho_sig = P.sig[ho_idx]
-        sT, sU = P.sig[:nT], P.sig[nT:]
-        rows.append(
-            EffectRow(
-                effect=eid,
-                params={p.name: float(v) for (_, p), v in zip(ps, f.x)},
-                param_std={p.name: float(s) for (_, p), s in zip(ps, f.std)},
-                delta_bic=float(chi2_0 - f.bic),
-                rms_before=_rms(c0),
-                rms_after=_rms(ce),
-                heldout_rms_before=_rms(ho_before),
-                heldout_rms_after=_rms(ho_after),
-                rms_K_before=_rms(c0[:nT] * sT),
-                rms_K_after=_rms(ce[:nT] * sT),
-                rms_um_before=_rms(c0[nT:] * sU),
-                rms_um_after=_rms(ce[nT:] * sU),
-                rms_raw_before=_rms(z0),
-                rms_raw_after=_rms(ze),
-                heldout_rms_K_before=_rms((ho_before * ho_sig)[isT]),
-                heldout_rms_K_after=_rms((ho_after * ho_sig)[isT]),
-                heldout_rms_um_before=_rms((ho_before * ho_sig)[~isT]),
-                heldout_rms_um_after=_rms((ho_after * ho_sig)[~isT]),
-                chi2=f.chi2,
-                converged=f.converged,
-            )
-        )
-    timings["heldout"] = time.perf_counter() - t1
-
-    # ---- which: significance, forward selection, identifiability
-    t1 = time.perf_counter()
-    top = order[0]
-    best_gain = chi2_0 - singles[top][1].bic
-    selection, separating, best = [], None, []
-    chi2_after = chi2_0
-    best_fx = None
-    if best_gain < threshold:
-        verdict = "unexplained" if chi2_above_noise(chi2_0, n) else "none"
-    else:
-        significant = [e for e in order if chi2_0 - singles[e][1].bic >= threshold]
-
-        def fit_set(ids):
-            x0 = []
-            for e in ids:
-                x0 += list(singles[e][1].x)
-            return fit_on(ids, x0=x0, Jn=Jfit[ids[0]])[1]
-
-        steps = forward_selection(fit_set, [top], significant, singles[top][1], threshold)
-        for ids, f, _gain in steps:
-            ps = _params(ids)
-            selection.append(
-                {
-                    "effects": ids,
-                    "params": _to_effects(ps, f.x),
-                    "param_std": _to_effects(ps, f.std),
-                    "delta_bic": float(chi2_0 - f.bic),
-                    "chi2": f.chi2,
-                }
-            )
-        final = steps[-1][1]
-        chi2_after = final.chi2
-        best_fx = _to_effects(_params(steps[-1][0]), final.x)
-        # effects the data cannot tell apart from the top one
-        twins = []
-        fA = singles[top][1]
-        for e in significant[1:]:
-            fB = singles[e][1]
-            close = fB.bic - fA.bic < CLOSE_BIC
-            ps, fj = fit_on([top, e], x0=list(fA.x) + list(fB.x), Jn=Jfit[top])
-            kA = len(fA.x)
-            rho = float(np.max(np.abs(fj.corr[:kA, kA:])))
-            off = np.array([fx.get(eid).off(spec)[p.name] for eid, p in ps[:kA]])
-            flat = bool(np.any(fj.std[:kA] > np.abs(fj.x[:kA] - off))) and fj.bic > fA.bic - threshold
-            if close or (rho > CORRELATED and fB.bic - fA.bic < threshold) or (flat and fB.bic - fA.bic < threshold):
-                twins.append((e, rho, close, flat))
-        # the nuisance and discretisation scatter grow with the heat: judge the remaining residual
-        # with the model covariance re-evaluated at the fitted state
-        Jb = P.nuisance_columns(best_fx)
-        zb = (P.predict(best_fx) - P.y) / P.sig
-        chi2_after = float(zb @ np.linalg.solve(np.eye(n) + Jb @ Jb.T, zb))
-        if chi2_above_noise(chi2_after, n, final.k):
-            verdict, best = "unexplained", []
-        elif twins:
-            verdict = "indistinguishable"
-            best = [top] + [t[0] for t in twins][:2]
-            separating = separating_measurement(
-                fm, campaign, _to_effects(*_pair(singles, top)), _to_effects(*_pair(singles, twins[0][0]))
-            )
-            separating["effects"] = [top, twins[0][0]]
-            separating["correlation"] = twins[0][1]
-        else:
-            verdict, best = "effect", [top]
+    dec = _decide(P, F, singles, order, chi2_0, threshold, states, covs)
     timings["selection"] = time.perf_counter() - t1
 
-    # ---- where: residuals, decomposition, stage substitution
     t1 = time.perf_counter()
-    base = fm.predict(None)
-    sub = fm.predict(None, measured_profiles=measured_profiles(campaign, base.profiles, spec))
-    where = {
-        "stage_share": stage_share(campaign, base.displacement_um, sub.displacement_um),
-        "sensors": sensor_rows(campaign, base.T_C),
-        "load_steps": load_step_rows(campaign, base.displacement_um),
-        "decomposition": decomposition_rows(campaign, base.displacement_um),
-    }
-    bT = bU = None
-    if best_fx is not None:
-        pb = fm.predict(best_fx)
-        bT, bU = pb.T_C, pb.displacement_um
-        where["sensors_after"] = sensor_rows(campaign, bT)
-        where["decomposition_after"] = decomposition_rows(campaign, bU)
+    can_hold = heldout and len(campaign.tests) > 1
+    checked = set(order[:HELDOUT_TOP]) | set(dec["best"]) | {e for e, _ in dec["twins"]}
+    rows = []
+    for k, e in enumerate(order):
+        with fm.linearised(states.get(e)):
+            rows.append(_row(P, F, e, singles[e], chi2_0, z0, can_hold and e in checked, covs.get(e)))
+        if progress is not None:
+            progress("held-out checks", k + 1, len(order))
+    timings["heldout"] = time.perf_counter() - t1
+    if not can_hold:
+        dec["notes"].append("held-out check not run" + (" (one test only)" if heldout else " (--no-heldout)"))
+
+    t1 = time.perf_counter()
+    where, base, best = _where(fm, campaign, spec, dec["final"])
+    separating = None
+    if dec["verdict"] == "indistinguishable":
+        a, b = dec["best"]
+        separating = separating_measurement(
+            fm, campaign, to_effects(*_pair(singles, a)), to_effects(*_pair(singles, b))
+        )
+        separating.update(effects=[a, b], correlation=dict(dec["twins"])[b])
     timings["where"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
-    timings["thermal_solves"] = fm.n_solves
-    timings["backend"] = backend
+    model = _model_info(fm, spec, campaign)
+    model["thermal_solves"] = fm.n_solves
+    n = len(P.y)
     noise = {
         "std_C_median": float(np.median(campaign.temperatures.std_C)) if len(campaign.temperatures) else None,
         "std_um_median": float(np.median(campaign.displacement.std_um)),
         "chi2_noise_limit": noise_limit(n),
     }
-    ver = None
-    if verify is not None and best_fx:
-        t1 = time.perf_counter()
-        ver = verify_on_pipeline(spec, campaign, best_fx, verify, mesh)
-        timings["verification"] = time.perf_counter() - t1
     return Diagnosis(
-        verdict,
-        best,
-        rows,
-        where,
-        selection,
-        separating,
-        n,
-        chi2_0,
-        chi2_after,
-        noise,
-        base.T_C,
-        base.displacement_um,
-        bT,
-        bU,
-        best_fx or {},
-        timings,
-        ver,
-    )
-
-
-def verify_on_pipeline(spec, campaign: Campaign, effects: dict, backend: str = "1d", mesh=None) -> dict:
-    """Refit ``effects`` (starting from the diagnosis's values) on the pipeline backend.
-
-    Returns the normalised residual RMS of the pipeline model without and with the refitted
-    effects (no nuisance calibration), the refitted parameters with their std, and the RMS in K
-    and um: a check that the effect found with the fast model also closes the gap of the
-    project's own stages.
-    """
-    fm = make_model(backend, spec, campaign, DIAGNOSIS_DX_MM, None, mesh)
-    y = np.concatenate([campaign.temperatures.T_C, campaign.displacement.displacement_um])
-    sig = np.concatenate([campaign.temperatures.std_C, campaign.displacement.std_um])
-    nT = len(campaign.temperatures)
-    ids = list(effects)
-    ps = _params(ids)
-
-    def z_of(eff):
-        p = fm.predict(eff)
-        return (np.concatenate([p.T_C, p.displacement_um]) - y) / sig
-
-    z0 = z_of(None)
-    x0 = [effects[e][p.name] for e, p in ps]
-    f = fit_bounded(
-        lambda x: z_of(_to_effects(ps, x)),
-        x0,
-        [p.lower for _, p in ps],
-        [p.upper for _, p in ps],
-        [p.scale for _, p in ps],
-    )
-    z1 = f.residual
-    return {
-        "backend": backend,
-        "effects": ids,
-        "params": _to_effects(ps, f.x),
-        "param_std": _to_effects(ps, f.std),
-        "rms_before": _rms(z0),
-        "rms_after": _rms(z1),
-        "rms_K_before": _rms(z0[:nT] * sig[:nT]),
-        "rms_K_after": _rms(z1[:nT] * sig[:nT]),
-        "rms_um_before": _rms(z0[nT:] * sig[nT:]),
-        "rms_um_after": _rms(z1[nT:] * sig[nT:]),
-        "converged": f.converged,
-        "evaluations": f.nfev,
-    }
+        dec["verdict"], dec["best"], rows, where, dec["selection"], separating, n, chi2_0,
+        dec.get("chi2_after", chi2_0), noise, base.T_C, base.displacement_um,
+        None if best is None else best.T_C, None if best is None else best.displacement_um,
+        dec["final"] or {}, timings, model, dec["notes"], can_hold,
+    )  # fmt: skip
 
 
 def _pair(singles, eid):
@@ -485,7 +455,7 @@ def _pair(singles, eid):
 def separating_measurement(fm: ForwardModel, campaign: Campaign, eff_a: dict, eff_b: dict) -> dict:
     """The single extra observation where two fitted explanations differ most, in noise units.
 
-    Candidates: a temperature sensor anywhere along any component in any test (noise: the median
+    Candidates: a section temperature anywhere along any part in any test (noise: the median
     temperature std), and the displacement at loads from -6 to +3 kN (noise: the median
     displacement std).
     """
@@ -495,32 +465,16 @@ def separating_measurement(fm: ForwardModel, campaign: Campaign, eff_a: dict, ef
     ea, eb = fx.effect_inputs(eff_a), fx.effect_inputs(eff_b)
     forces = np.linspace(-6000.0, 3000.0, 19)
     for t in campaign.tests:
-        pa, pb = fm.thermal(t, ea), fm.thermal(t, eb)
-        for comp in pa:
-            x, Ta = pa[comp]
-            dT = np.abs(Ta - pb[comp][1])
+        ta, tb = fm.temperatures(t, ea), fm.temperatures(t, eb)
+        for comp, (x, Ta) in ta.profiles.items():
+            dT = np.abs(Ta - tb.profiles[comp][1])
             i = int(np.argmax(dT))
             if dT[i] / sT > best["z"]:
-                best = {
-                    "kind": "temperature",
-                    "test_id": t.id,
-                    "component": comp,
-                    "x_mm": float(x[i] * 1e3),
-                    "difference": float(dT[i]),
-                    "unit": "K",
-                    "z": float(dT[i] / sT),
-                }
-        ua, _ = fm.structural(t, ea, pa, forces)
-        ub, _ = fm.structural(t, eb, pb, forces)
-        du = np.abs(ua - ub)
+                best = {"kind": "temperature", "test_id": t.id, "component": comp, "x_mm": float(x[i] * 1e3),
+                        "difference": float(dT[i]), "unit": "K", "z": float(dT[i] / sT)}  # fmt: skip
+        du = np.abs(fm.structural(t, ea, ta, forces)[0] - fm.structural(t, eb, tb, forces)[0])
         i = int(np.argmax(du))
         if du[i] / sU > best["z"]:
-            best = {
-                "kind": "displacement",
-                "test_id": t.id,
-                "force_N": float(forces[i]),
-                "difference": float(du[i]),
-                "unit": "um",
-                "z": float(du[i] / sU),
-            }
+            best = {"kind": "displacement", "test_id": t.id, "force_N": float(forces[i]),
+                    "difference": float(du[i]), "unit": "um", "z": float(du[i] / sU)}  # fmt: skip
     return best

@@ -1,8 +1,10 @@
-"""The catalogue of candidate unmodelled effects (DESIGN 5; the ids are an interface).
+"""The catalogue of candidate unmodelled effects (docs/diagnosis.md; the ids are an interface).
 
 Each effect is a model extension with few parameters, physical bounds, the value at which it is
-off, and a one-line physical description.  :func:`effect_inputs` turns a set of active effects
-into the plain modifiers the forward model applies (:class:`EffectInputs`).
+off, one line of physics and the stage it acts in.  :func:`effect_inputs` turns a set of active
+effects into the plain modifiers the forward model applies (:class:`EffectInputs`).  The first
+ten ids model the physics; the last four the measurement chain and the heat paths a real bench
+has and the nominal model does not.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ class EffectError(InputError):
 
 @dataclass(frozen=True)
 class Param:
-    """One effect parameter: ``name`` with its unit in the name, bounds and off value."""
+    """One effect parameter: ``name`` with its unit in the name, bounds, off value, typical scale."""
 
     name: str
     lower: float
@@ -45,80 +47,167 @@ class Effect:
         return tuple(p.name for p in self.params)
 
     def off(self, spec=None) -> dict[str, float]:
-        """Parameter values at which the effect is off (``heat_partition``: the spec's share)."""
-        if self.id == "heat_partition" and spec is not None:
+        """Parameter values at which the effect is off (shares: the spec's own value)."""
+        if spec is not None and self.id == "heat_partition":
             return {"nut_share": float(spec.operation.heat_partition_nut)}
+        if spec is not None and self.id == "heat_distribution":
+            return {"zone_share": float(spec.operation.screw_heat_zone_share)}
         return {p.name: p.off for p in self.params}
+
+
+def _e(eid, stage, name, lower, upper, off, scale, text) -> Effect:
+    return Effect(eid, stage, (Param(name, lower, upper, off, scale),), text)
 
 
 CATALOGUE: dict[str, Effect] = {
     e.id: e
     for e in (
-        Effect(
+        _e(
             "heat_partition",
             "thermal",
-            (Param("nut_share", 0.0, 1.0, 0.5, 0.1),),
+            "nut_share",
+            0.0,
+            1.0,
+            0.5,
+            0.1,
             "the nut's share Q_n / Q_ns of the friction heat differs from the spec's (eq. 3.4)",
         ),
-        Effect(
+        _e(
             "contact_conductance",
             "thermal",
-            (Param("factor", 0.1, 10.0, 1.0, 0.3),),
+            "factor",
+            0.1,
+            10.0,
+            1.0,
+            0.3,
             "the nut-screw thermal conductance through balls and grease is off by a factor",
         ),
-        Effect(
+        _e(
             "convection",
             "thermal",
-            (Param("factor", 0.3, 3.0, 1.0, 0.2),),
+            "factor",
+            0.3,
+            3.0,
+            1.0,
+            0.2,
             "every convection coefficient (screw, nuts, others) is off by a common factor",
         ),
-        Effect(
+        _e(
             "table_heat",
             "thermal",
-            (Param("power_W", 0.0, 40.0, 0.0, 2.0),),
+            "power_W",
+            0.0,
+            40.0,
+            0.0,
+            2.0,
             "an unmodelled heat flow enters nut 1 through the table and the support structure",
         ),
-        Effect(
+        _e(
             "bearing_heat",
             "thermal",
-            (Param("power_W", 0.0, 40.0, 0.0, 2.0),),
+            "power_each_W",
+            0.0,
+            40.0,
+            0.0,
+            2.0,
             "the support bearings at both screw ends each dissipate this much heat",
         ),
-        Effect(
+        _e(
             "ambient_offset",
             "thermal",
-            (Param("offset_K", -5.0, 5.0, 0.0, 0.5),),
+            "offset_K",
+            -5.0,
+            5.0,
+            0.0,
+            0.5,
             "the true air temperature differs from the logged ambient by a constant offset",
         ),
-        Effect(
+        _e(
             "preload_error",
             "structural",
-            (Param("factor", 0.3, 2.0, 1.0, 0.05),),
+            "factor",
+            0.3,
+            2.0,
+            1.0,
+            0.05,
             "the preload actually set differs from the nominal by a factor",
         ),
-        Effect(
+        _e(
             "contact_stiffness",
             "structural",
-            (Param("factor", 0.3, 3.0, 1.0, 0.05),),
+            "factor",
+            0.3,
+            3.0,
+            1.0,
+            0.05,
             "the Hertz contact constant differs (groove conformity, ball count) by a factor",
         ),
-        Effect(
+        _e(
             "radial_expansion",
             "structural",
-            (Param("factor", 0.0, 5.0, 0.0, 0.3),),
-            "radial thermal growth of screw and nuts changes the ball interference",
+            "factor",
+            0.0,
+            3.0,
+            0.0,
+            0.3,
+            "radial thermal growth of screw, raceways and balls changes the ball interference (1: the full growth)",
         ),
-        Effect(
+        _e(
             "sensor_offset",
             "structural",
-            (Param("offset_um", -50.0, 50.0, 0.0, 0.5),),
+            "offset_um",
+            -50.0,
+            50.0,
+            0.0,
+            0.5,
             "the displacement reading has a zero offset",
+        ),
+        _e(
+            "sensor_position",
+            "structural",
+            "dx_mm",
+            -60.0,
+            60.0,
+            0.0,
+            5.0,
+            "the screw-side point of the displacement sensor sits dx away from where the layout says",
+        ),
+        _e(
+            "fixture_growth",
+            "structural",
+            "length_mm",
+            -500.0,
+            500.0,
+            0.0,
+            20.0,
+            "an unmodelled fixture length L at a part's temperature shifts the reading by alpha L dT",
+        ),
+        _e(
+            "heat_distribution",
+            "thermal",
+            "zone_share",
+            0.0,
+            1.0,
+            0.0,
+            0.1,
+            "the screw's friction heat follows the time-averaged ball zones over the stroke, not a uniform band",
+        ),
+        _e(
+            "table_contact",
+            "thermal",
+            "factor",
+            0.1,
+            10.0,
+            1.0,
+            0.3,
+            "the nut-table thermal contact conductance is off by a factor",
         ),
     )
 }
 
 EFFECT_IDS: tuple[str, ...] = tuple(CATALOGUE)
-THERMAL_OPERATOR_EFFECTS = ("contact_conductance", "convection")  # change the thermal matrix
+# effects that change the thermal operator (the rest change sources, the ambient or the structure)
+THERMAL_OPERATOR_EFFECTS = ("contact_conductance", "convection", "table_contact")
 
 
 def get(effect_id: str) -> Effect:
@@ -128,27 +217,48 @@ def get(effect_id: str) -> Effect:
         raise EffectError(f"effect {effect_id!r} unknown; allowed: {', '.join(EFFECT_IDS)}") from None
 
 
+def check_ids(ids) -> tuple[str, ...]:
+    """Validate a sequence of effect ids (EffectError naming the unknown one)."""
+    ids = tuple(ids)
+    for e in ids:
+        get(e)
+    if not ids:
+        raise EffectError("effects: none given; allowed: one or more of " + ", ".join(EFFECT_IDS))
+    return ids
+
+
 @dataclass(frozen=True)
 class EffectInputs:
     """What the active effects change, as plain modifiers of the forward model (off = defaults).
 
-    Thermal: ``nut_share`` (None: the spec's), ``conductance_factor``, ``convection_factor``,
-    ``table_heat_W`` (into nut 1), ``bearing_heat_W`` (each bearing), ``ambient_offset_K``.
-    Structural: ``preload_factor``, ``contact_factor`` (Hertz constant), ``radial_factor``
-    (extra interference per nut), ``sensor_offset_um``.
+    Thermal: ``nut_share`` and ``zone_share`` (None: the spec's), ``conductance_factor``,
+    ``convection_factor``, ``table_contact_factor`` (operator factors), ``table_heat_W`` (into
+    nut 1), ``bearing_heat_each_W`` (each bearing), ``ambient_offset_K``.
+    Structural: ``preload_factor``, ``contact_factor`` (Hertz constant), ``radial_factor`` (added to
+    the spec's own radial growth), ``sensor_offset_um``, ``sensor_dx_mm`` (screw-side point),
+    ``fixture_extra_mm`` (fixture length at the fixture part's temperature).
     """
 
     nut_share: float | None = None
+    zone_share: float | None = None
     conductance_factor: float = 1.0
     convection_factor: float = 1.0
+    table_contact_factor: float = 1.0
     table_heat_W: float = 0.0
-    bearing_heat_W: float = 0.0
+    bearing_heat_each_W: float = 0.0
     ambient_offset_K: float = 0.0
     preload_factor: float = 1.0
     contact_factor: float = 1.0
     radial_factor: float = 0.0
     sensor_offset_um: float = 0.0
+    sensor_dx_mm: float = 0.0
+    fixture_extra_mm: float = 0.0
     active: tuple[str, ...] = field(default=())
+
+    @property
+    def operator(self) -> tuple[float, float, float]:
+        """The factors that change the thermal operator: (conductance, convection, table contact)."""
+        return (self.conductance_factor, self.convection_factor, self.table_contact_factor)
 
 
 _MAP = {
@@ -156,16 +266,20 @@ _MAP = {
     ("contact_conductance", "factor"): "conductance_factor",
     ("convection", "factor"): "convection_factor",
     ("table_heat", "power_W"): "table_heat_W",
-    ("bearing_heat", "power_W"): "bearing_heat_W",
+    ("bearing_heat", "power_each_W"): "bearing_heat_each_W",
     ("ambient_offset", "offset_K"): "ambient_offset_K",
     ("preload_error", "factor"): "preload_factor",
     ("contact_stiffness", "factor"): "contact_factor",
     ("radial_expansion", "factor"): "radial_factor",
     ("sensor_offset", "offset_um"): "sensor_offset_um",
+    ("sensor_position", "dx_mm"): "sensor_dx_mm",
+    ("fixture_growth", "length_mm"): "fixture_extra_mm",
+    ("heat_distribution", "zone_share"): "zone_share",
+    ("table_contact", "factor"): "table_contact_factor",
 }
 
 
-def effect_inputs(effects: dict[str, dict[str, float]] | None) -> EffectInputs:
+def effect_inputs(effects: dict[str, dict[str, float]] | EffectInputs | None) -> EffectInputs:
     """Validate ``{effect id: {param: value}}`` and map it onto :class:`EffectInputs`.
 
     Raises
@@ -173,6 +287,8 @@ def effect_inputs(effects: dict[str, dict[str, float]] | None) -> EffectInputs:
     EffectError
         for an unknown id or parameter, a missing parameter, or a value outside the bounds.
     """
+    if isinstance(effects, EffectInputs):
+        return effects
     kw: dict = {}
     for eid, values in (effects or {}).items():
         e = get(eid)

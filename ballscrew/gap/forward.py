@@ -1,335 +1,354 @@
 """The forward model: the thermal-elastic chain at each test's operating point, with effects.
 
-:class:`ForwardModel` is built once per (spec, campaign, discretisation).  It keeps, per test and
-per thermal operator (conductance factor, convection factor), the unit responses of the thermal
-model to every named source, so that effects that only change sources or the ambient
-(``heat_partition``, ``table_heat``, ``bearing_heat``, ``ambient_offset``) cost one matrix-vector
-product, and only ``contact_conductance`` and ``convection`` re-solve (cached by factor value).
-The structural stage (:mod:`gap.double_nut`) runs on the component temperature profiles, either
-the computed ones or, for the substitution of DESIGN 5, the measured ones.
+:class:`ForwardModel` is the project's own pipeline, held per campaign: the thermal stage of
+:mod:`ballscrew.gap.thermal` (the 1D model, or the 3D model with its unit responses reduced onto
+the beam nodes, the sensors' points and the part means) and the beam model :func:`beam.solve`
+itself, with
+
+- ``preload_error`` as a scaled preload and ``contact_stiffness`` as a scaled Hertz constant
+  (compliance eta / f, so Q = f K delta^1.5); ``radial_expansion`` as the beam's radial thermal
+  growth of raceways and balls on top of the spec's ``beam.radial_thermal_growth``;
+- the displacement reading as the bench takes it (:mod:`beam.sensor`): nut 1 at the sensor's head
+  minus the screw at its fixture's mount (moved by ``sensor_position``), the fixture's growth at
+  its temperature (plus ``fixture_growth``'s unmodelled length at the fixture part's), the zero
+  offset (plus ``sensor_offset``).  These change no solve.
+
+Beam solves are cached by their inputs (test, preload, contact and radial factors, node
+temperatures, loads), so effects that leave a test's temperatures unchanged do not re-solve it.
+The diagnosis's structural solves take two thermal increments instead of the spec's: the
+equilibrium is path independent (elastic bars and Hertz springs are conservative), so the
+answer is the same to the Newton tolerance, at a third of the cost.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
-import math
 from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
-from ballscrew.errors import InputError
-from ballscrew.physics import friction as fsrc
+from ballscrew.errors import InputError, SolveError
+from ballscrew.physics.friction import heat_sources_W
 from ballscrew.spec.model import FrictionTorqueCurve
-from beam.hertz import nut_axial_constant
-from beam.sensor import sensor_points_mm
 
-from .bench_thermal import build_responses
-from .double_nut import preload_approach_m, solve_double_nut
 from .effects import EffectInputs, effect_inputs
+from .layout import fixture_part
 from .measurements import Campaign, TestPoint
 from .nuisance import apply_nuisance
+from .thermal import TestTemperatures, Thermal1D, Thermal3D
 
 log = logging.getLogger(__name__)
 
-Profiles = dict  # component -> (x_m ndarray (n,), T_C ndarray (n,)), piecewise linear in x
+BACKENDS = ("1d", "3d")
+DIAGNOSIS_MESH_MM = (14.0, 6.0)  # (size, nut size) of the diagnosis's coarse 3D mesh
+DIAGNOSIS_THERMAL_INCREMENTS = 2
 
 
 @dataclass(frozen=True)
 class Prediction:
     """Model values at the campaign's observations.
 
-    T_C : ndarray, shape (m,)           at the rows of ``campaign.temperatures``
+    T_C : ndarray, shape (m,)               at the rows of ``campaign.temperatures``
     displacement_um : ndarray, shape (n,)   at the rows of ``campaign.displacement``
-    preload_N : dict test id -> (nut 1, nut 2) force at the first load step [N]
-    converged : bool   every structural solve converged
+    preload_N : dict test id -> (nut 1, nut 2) axial preload after the thermal load [N]
+    temperatures : dict test id -> :class:`~ballscrew.gap.thermal.TestTemperatures`
     """
 
     T_C: np.ndarray
     displacement_um: np.ndarray
     preload_N: dict
-    converged: bool
-    profiles: dict  # test id -> Profiles
+    temperatures: dict
+
+    @property
+    def profiles(self) -> dict:
+        return {t: tt.profiles for t, tt in self.temperatures.items()}
 
 
-def _mean(profile, a_m: float, b_m: float) -> float:
-    """Mean of a piecewise-linear profile over [a, b] (constant beyond its ends)."""
-    x, T = profile
-    if b_m <= a_m:
-        return float(np.interp(a_m, x, T))
-    s = np.linspace(a_m, b_m, 65)
-    return float(np.trapezoid(np.interp(s, x, T), s) / (b_m - a_m))
-
-
-def radial_growth_factor(spec, eff: EffectInputs) -> float:
-    """Scale of the radial thermal growth in the ball interference: the spec's own
-    (``beam.radial_thermal_growth``, 1 or 0) plus the ``radial_expansion`` effect's factor."""
-    return (1.0 if spec.beam.radial_thermal_growth else 0.0) + eff.radial_factor
+def campaign_spec(spec, campaign: Campaign):
+    """``spec`` with the campaign's sensor layout (tests.toml ``[sensors]``) when it has one."""
+    return spec if campaign.sensors is None else spec.replace(sensors=campaign.sensors)
 
 
 class ForwardModel:
-    """The chain spec -> thermal -> structure for every test of a campaign, effects switchable.
+    """The chain spec -> thermal -> beam -> sensors for every test of a campaign, effects switchable.
 
     Parameters
     ----------
     spec : spec.Spec
     campaign : Campaign
-        operating points and observation rows (sensors, load steps).
-    dx_mm : float
-        largest thermal cell [mm] (the diagnosis runs coarse, the synthetic truth fine).
+    thermal : "1d" | "3d"
     nuisance : dict, optional
-        nuisance deviations (:mod:`gap.nuisance`), used by the synthetic truth.
+        nuisance deviations (:mod:`ballscrew.gap.nuisance`).
+    mesh : TetMesh, optional
+        a mesh of the spec to reuse (3D); default one at ``mesh_mm``.
+    mesh_mm : (size, nut size) of the 3D mesh [mm]
+    interpolate : bool
+        3D: interpolate the operator factors over their grid (for fits) or solve each directly.
+    thermal_model : an existing thermal stage to share (a nuisance that leaves the thermal spec alone)
     """
 
     def __init__(
-        self, spec, campaign: Campaign, dx_mm: float = 10.0, nuisance: dict | None = None, cache_size: int = 512
+        self,
+        spec,
+        campaign: Campaign,
+        thermal: str = "3d",
+        nuisance: dict | None = None,
+        mesh=None,
+        mesh_mm: tuple = DIAGNOSIS_MESH_MM,
+        interpolate: bool = True,
+        thermal_model=None,
     ):
-        if not dx_mm > 0:
-            raise InputError(f"dx_mm = {dx_mm}: must be > 0")
+        import beam
+
+        if thermal not in BACKENDS:
+            raise InputError(f"thermal backend {thermal!r}; allowed {BACKENDS}")
+        self.kind = thermal
         self.base_spec = spec
-        self.spec = apply_nuisance(spec, nuisance)
+        self.spec = apply_nuisance(campaign_spec(spec, campaign), nuisance)
         self.campaign = campaign
-        self.dx_m = dx_mm * 1e-3
-        self.T_ref_C = spec.operation.ref_temperature_C
+        self.T_ref_C = self.spec.operation.ref_temperature_C
+        self.fixture_part = fixture_part(self.spec)
         self._specs = {t.id: self._test_spec(t) for t in campaign.tests}
-        # nut axial constants C_i of the exact Hertz contact (beam.hertz), per test (no effect changes them
-        # but for the ``contact_stiffness`` factor)
-        self._C = {
-            tid: (nut_axial_constant(s, "nut1"), nut_axial_constant(s, "nut2")) for tid, s in self._specs.items()
-        }
-        self._cache: OrderedDict = OrderedDict()
-        self._cache_size = cache_size
-        self.n_solves = 0
+        self._layouts = {k: beam.layout(s) for k, s in self._specs.items()}
+        self._beam_cache: OrderedDict = OrderedDict()
+        self._correction: dict = {}
+        self.mesh = None
+        if thermal_model is not None:
+            self.thermal_model = thermal_model
+            self.mesh = getattr(thermal_model, "mesh", None)
+        elif thermal == "1d":
+            self.thermal_model = Thermal1D(self._specs, self._layouts, campaign)
+        else:
+            if any(t.nut_position_mm is not None for t in campaign.tests):
+                raise InputError("3d backend: tests with nut_position_mm need one mesh per position; use '1d'")
+            from fem3d.mesh import mesh_spec
+
+            self.mesh = mesh if mesh is not None else mesh_spec(self.spec, size_mm=mesh_mm[0], nut_size_mm=mesh_mm[1])
+            # a sensor on a curved face lies off the faceted surface by up to the facets' sagitta
+            tol = max(1.5e-3, 0.3e-3 * mesh_mm[0])
+            self.thermal_model = Thermal3D(self.spec, self._specs, self._layouts, campaign, self.mesh, interpolate, tol)
         d, tt = campaign.displacement, campaign.temperatures
-        self._disp_rows = {t: np.nonzero(d.test_id == t)[0] for t in campaign.test_ids}
-        self._temp_rows = {t: np.nonzero(tt.test_id == t)[0] for t in campaign.test_ids}
+        self._disp_rows = {t: np.flatnonzero(d.test_id == t) for t in campaign.test_ids}
+        self._temp_rows = {t: np.flatnonzero(tt.test_id == t) for t in campaign.test_ids}
+
+    @property
+    def n_solves(self) -> int:
+        return self.thermal_model.n_solves
 
     # ------------------------------------------------------------------ operating points
     def _test_spec(self, t: TestPoint):
         s = self.spec
-        op = s.operation
-        s = s.replace(
-            operation=dataclasses.replace(
-                op, rpm=t.rpm, ambient_C=t.ambient_C, heat_pad_W=t.heat_pad_W, reference_temperature_C=self.T_ref_C
-            )
+        op = dataclasses.replace(
+            s.operation, rpm=t.rpm, ambient_C=t.ambient_C, heat_pad_W=t.heat_pad_W, reference_temperature_C=self.T_ref_C
         )
+        c = self.campaign
+        if c.friction_rpm is not None:  # the campaign's measured torque curve replaces the spec's (eq. 3.5)
+            curve = FrictionTorqueCurve(tuple(map(float, c.friction_rpm)), tuple(map(float, c.friction_torque_Nm)))
+            op = dataclasses.replace(op, friction_torque=curve)
+        s = s.replace(operation=op, beam=dataclasses.replace(s.beam, thermal_increments=DIAGNOSIS_THERMAL_INCREMENTS))
         if t.nut_position_mm is not None:
             shift = t.nut_position_mm - s.nut1.x_start_mm
-            for path, v in (("nut1.x_start_mm", s.nut1.x_start_mm), ("nut2.x_start_mm", s.nut2.x_start_mm)):
-                s = s.with_value(path, v + shift)
-            if s.table is not None:
-                s = s.with_value("table.x_start_mm", s.table.x_start_mm + shift)
-            for key in ("nut_x_mm", "screw_x_mm"):
-                v = getattr(s.sensors.displacement, key)
-                if v is not None:
-                    s = s.with_value(f"sensors.displacement.{key}", v + shift)
+            paths = ["nut1.x_start_mm", "nut2.x_start_mm"] + (["table.x_start_mm"] if s.table is not None else [])
+            paths += [
+                f"sensors.displacement.{k}"
+                for k in ("nut_x_mm", "screw_x_mm")
+                if getattr(s.sensors.displacement, k) is not None
+            ]
+            for path in paths:
+                section, _, key = path.rpartition(".")
+                obj = s
+                for part in section.split("."):
+                    obj = getattr(obj, part)
+                s = s.with_value(path, getattr(obj, key) + shift)
         return s
 
-    def friction_heat_W(self, t: TestPoint, eff: EffectInputs) -> float:
-        """Q_ns = M omega (eq. 3.5) by :func:`ballscrew.physics.friction.friction_heat_W`: M from the campaign's
-        measured torque curve, else the spec's curve, else M = F_n mu r_c (eq. 3.6) at the preload
-        (scaled by ``preload_error``)."""
-        if t.rpm == 0.0:
-            return 0.0
-        c, s = self.campaign, self._specs[t.id]
-        if c.friction_rpm is not None:
-            curve = FrictionTorqueCurve(
-                tuple(float(v) for v in c.friction_rpm), tuple(float(v) for v in c.friction_torque_Nm)
-            )
-            s = dataclasses.replace(s, operation=dataclasses.replace(s.operation, friction_torque=curve))
-        if eff.preload_factor != 1.0:
-            s = dataclasses.replace(
-                s, preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor)
-            )
-        try:
-            return fsrc.friction_heat_W(s)[0]
-        except fsrc.SourceError as exc:
-            raise InputError(
-                f"test {t.id!r} at {t.rpm} rpm: no friction torque ({exc}; or give friction_torque.csv)"
-            ) from exc
-
-    # ------------------------------------------------------------------ thermal stage
-    def _responses(self, test_id: str, cond: float, conv: float):
-        key = (test_id, round(cond, 12), round(conv, 12))
-        hit = self._cache.get(key)
-        if hit is not None:
-            self._cache.move_to_end(key)
-            return hit
-        ur = build_responses(self._specs[test_id], self.dx_m, conductance_factor=cond, convection_factor=conv)
-        self.n_solves += 1
-        self._cache[key] = ur
-        if len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
-        return ur
-
     def sources_W(self, t: TestPoint, eff: EffectInputs) -> dict[str, float]:
-        """Named heat sources of a test [W] (DESIGN 3.2) with the effects' additions."""
+        """Named heat sources of a test [W] with the effects (:func:`ballscrew.physics.friction.heat_sources_W`)."""
         s = self._specs[t.id]
-        q = self.friction_heat_W(t, eff)
-        share = s.operation.heat_partition_nut if eff.nut_share is None else eff.nut_share
-        return {
-            # Q_ns = Q_n + Q_s (eq. 3.4); Q_n shared by the nuts in proportion to their ball loads,
-            # equal at the preloaded zero-load state of a thermal run
-            "nut1_raceway": 0.5 * share * q,
-            "nut2_raceway": 0.5 * share * q,
-            "screw_band": (1.0 - share) * q,
-            "bearing_fixed": s.operation.bearing_heat_fixed_W + eff.bearing_heat_W,
-            "bearing_floating": s.operation.bearing_heat_floating_W + eff.bearing_heat_W,
-            "heat_pad": t.heat_pad_W,
-            "table_heat": eff.table_heat_W,
-        }
+        if eff.preload_factor != 1.0:  # eq. 3.6: the friction torque follows the normal loads
+            s = s.replace(preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor))
+        return heat_sources_W(
+            s,
+            nut_share=eff.nut_share,
+            zone_share=eff.zone_share,
+            table_heat_W=eff.table_heat_W,
+            bearing_heat_each_W=eff.bearing_heat_each_W,
+        )
 
-    def thermal(self, t: TestPoint, eff: EffectInputs) -> Profiles:
-        """Component temperature profiles of test ``t``: component -> (x_m, T_C)."""
-        ur = self._responses(t.id, eff.conductance_factor, eff.convection_factor)
-        powers = self.sources_W(t, eff)
-        missing = [n for n, P in powers.items() if P != 0.0 and n not in ur.names]
-        if missing:
-            raise InputError(
-                f"test {t.id!r}: heat source {missing} has no place in this assembly "
-                f"(heat_pad_W needs a table); sources here: {list(ur.names)}"
-            )
-        T = ur.field({n: P for n, P in powers.items() if n in ur.names}, t.ambient_C + eff.ambient_offset_K)
-        return {b.name: (b.x_m, T[b.name]) for b in ur.assembly.bars}
+    def temperatures(self, t: TestPoint, eff: EffectInputs) -> TestTemperatures:
+        temps = self.thermal_model(t.id, eff, self.sources_W(t, eff), t.ambient_C + eff.ambient_offset_K)
+        c = self._correction.get(t.id)
+        return temps if c is None else temps.plus(c)
+
+    @contextlib.contextmanager
+    def linearised(self, effects: dict | None):
+        """Within the block the thermal stage is exact at the state of ``effects`` (and first
+        order about it): the linear model plus the difference to a nonlinear solve there, per test.
+
+        The unit responses linearise about each test's own operating point; an effect that adds or
+        moves heat is fitted far from it.  Correcting at the fitted state and refitting converges
+        to the nonlinear model's fit (a chord iteration).  None: no correction."""
+        saved = self._correction
+        self._correction = {}
+        try:
+            if effects:
+                eff = effect_inputs(effects)
+                corr = {}
+                for t in self.campaign.tests:
+                    powers, air = self.sources_W(t, eff), t.ambient_C + eff.ambient_offset_K
+                    lin = self.thermal_model(t.id, eff, powers, air)
+                    corr[t.id] = self.thermal_model.exact(t.id, eff, powers, air).plus(lin, -1.0)
+                self._correction = corr
+            yield self
+        finally:
+            self._correction = saved
 
     # ------------------------------------------------------------------ structural stage
-    def structural(self, t: TestPoint, eff: EffectInputs, profiles: Profiles, force_N: np.ndarray):
-        """Displacement nut 1 to screw at the sensor [um] for each load, and the nut forces [N]."""
+    def _beam(self, t: TestPoint, eff: EffectInputs, beam_T: dict, force: np.ndarray):
+        import beam
+        from beam import hertz as bh
+
         s = self._specs[t.id]
-        mm = 1e-3
-        C1, C2 = (C * eff.contact_factor for C in self._C[t.id])
-        Fp = s.preload.force_N * eff.preload_factor
-        d01, d02 = preload_approach_m(C1, Fp), preload_approach_m(C2, Fp)
-        c1 = 0.5 * sum(s.thread_range_mm("nut1")) * mm
-        c2 = 0.5 * sum(s.thread_range_mm("nut2")) * mm
-        e1, a2 = s.nut1.x_end_mm * mm, s.nut2.x_start_mm * mm
-        xs = sensor_points_mm(s)[0] * mm  # the reduced model reads nut and screw at one x
-        alpha = {p: s.material_of(p).thermal_expansion_per_K for p in s.parts}
-        Tr = self.T_ref_C
+        radial = (1.0 if s.beam.radial_thermal_growth else 0.0) + eff.radial_factor
+        key = (t.id, eff.preload_factor, eff.contact_factor, radial, force.tobytes()) + tuple(
+            (c, np.asarray(v).tobytes()) for c, v in sorted(beam_T.items())
+        )
+        hit = self._beam_cache.get(key)
+        if hit is not None:
+            self._beam_cache.move_to_end(key)
+            return hit
+        s_eff = s.replace(
+            loads=dataclasses.replace(s.loads, force_N=tuple(float(f) for f in force)),
+            preload=dataclasses.replace(s.preload, force_N=s.preload.force_N * eff.preload_factor),
+        )
+        contact = bh.ball_contact(s_eff)
+        if eff.contact_factor != 1.0:  # Q = f K delta^1.5: the compliances eta scale by 1 / f
+            f = eff.contact_factor
+            contact = dataclasses.replace(
+                contact,
+                screw=dataclasses.replace(contact.screw, eta_per_Pa=contact.screw.eta_per_Pa / f),
+                nut=dataclasses.replace(contact.nut, eta_per_Pa=contact.nut.eta_per_Pa / f),
+            )
+        res = beam.solve(s_eff, beam_T, layout=self._layouts[t.id], contact=contact, radial_factor=radial)
+        if not res.converged:
+            raise SolveError(f"beam solve of test {t.id!r} failed at {res.failed_step}: {res.message}")
+        self._beam_cache[key] = res
+        if len(self._beam_cache) > 2000:
+            self._beam_cache.popitem(last=False)
+        return res
 
-        def dT(p, a, b):
-            return _mean(profiles[p], a, b) - Tr
+    def fixture_temperature_C(self, t: TestPoint, temps: TestTemperatures, eff: EffectInputs) -> tuple[float, float]:
+        """(the spec fixture's temperature, the fixture part's) in test ``t`` [C].
 
-        # axial growth of the nut pair between the ball centroids against the screw's
-        grow = alpha["nut1"] * (e1 - c1) * dT("nut1", c1, e1) + alpha["nut2"] * (c2 - a2) * dT("nut2", a2, c2)
-        if "spacer" in profiles and a2 > e1:
-            grow += alpha["spacer"] * (a2 - e1) * dT("spacer", e1, a2)
-        grow -= alpha["screw"] * (c2 - c1) * dT("screw", c1, c2)
-        # radial growth: interference alpha r (dT_screw - dT_nut) per nut, projected onto the
-        # contact normal (cos alpha) and expressed as an axial approach (/ sin alpha cos phi)
-        ca = math.radians(s.contact.contact_angle_deg)
-        proj = math.cos(ca) / (math.sin(ca) * math.cos(s.lead_angle_rad))
-        r0 = 0.5 * s.screw.pitch_diameter_mm * mm
-        radial = radial_growth_factor(s, eff)
-        rad = []
-        for nut in ("nut1", "nut2"):
-            a, b = (v * mm for v in s.thread_range_mm(nut))
-            rad.append(radial * alpha["screw"] * r0 * (dT("screw", a, b) - dT(nut, a, b)) * proj)
-        # sign convention of beam.solve: a tensile (negative) load presses nut 1 onto its balls,
-        # and more approach of nut 1 moves it toward -x against the screw (a negative reading)
+        The spec's fixture follows its named sensor (this test's reading of it, else the mean of
+        the part it sits on), a part's mean, or the air."""
+        s = self._specs[t.id]
+        air = t.ambient_C + eff.ambient_offset_K
+        src = s.sensors.displacement.fixture_temperature
+        tt = self.campaign.temperatures
+        rows = self._temp_rows[t.id]
+        named = {str(tt.sensor[i]): k for k, i in enumerate(rows)}
+        if src is None:
+            own = air
+        elif src in named:
+            own = float(temps.sensors[named[src]])
+        else:
+            part = src if src in temps.part_mean else self.fixture_part
+            own = temps.part_mean[part]
+        return own, temps.part_mean.get(self.fixture_part, air)
+
+    def structural(self, t: TestPoint, eff: EffectInputs, temps: TestTemperatures, force_N) -> tuple:
+        """The displacement reading [um] per load and (nut 1, nut 2) preload after the thermal load [N]."""
+        from beam.sensor import fixture_growth_um, reading_um, sensor_points_mm
+
         force = np.asarray(force_N, dtype=float)
-        res = solve_double_nut(-force, C1, C2, d01 + d02 + grow, rad[0], rad[1])
-        # sensor path: nut 1 from its flange to the ball centroid and the screw from there back to
-        # the sensor carry the load (bar: delta = F L / (E A)); both also grow thermally
-        E = s.material_of("screw").youngs_modulus_GPa * 1e9
-        En = s.material_of("nut1").youngs_modulus_GPa * 1e9
-        As = math.pi / 4.0 * (s.screw.root_diameter_mm * mm) ** 2
-        An = math.pi / 4.0 * ((s.nut1.outer_diameter_mm * mm) ** 2 - (s.nut1.bore_diameter_mm * mm) ** 2)
-        lo, hi = min(xs, c1), max(xs, c1)
-        Ls = c1 - xs
-        elastic = force * Ls * (1.0 / (E * As) + 1.0 / (En * An))
-        thermal = -Ls * (alpha["nut1"] * dT("nut1", lo, hi) - alpha["screw"] * dT("screw", lo, hi))
-        u = -(res.delta1_m - d01) + elastic + thermal
-        return u * 1e6 + eff.sensor_offset_um, res
+        res = self._beam(t, eff, temps.beam, force)
+        s = self._specs[t.id]
+        x_n, x_s = sensor_points_mm(s)
+        u = reading_um(res.node_x_mm, res.node_displacement_um, x_n, x_s + eff.sensor_dx_mm)
+        T_own, T_part = self.fixture_temperature_C(t, temps, eff)
+        zero = s.sensors.displacement.offset_um + eff.sensor_offset_um
+        zero += fixture_growth_um(s, T_own - self.T_ref_C)
+        zero += fixture_growth_um(s, T_part - self.T_ref_C, length_mm=eff.fixture_extra_mm)
+        pre = (float(res.preload_N["nut1"]["after"]), float(res.preload_N["nut2"]["after"]))
+        return u + zero, pre
 
     # ------------------------------------------------------------------ the chain
     def predict(
-        self,
-        effects: dict | EffectInputs | None = None,
-        measured_profiles: dict | None = None,
-        campaign: Campaign | None = None,
+        self, effects: dict | EffectInputs | None = None, measured: dict | None = None, campaign: Campaign | None = None
     ) -> Prediction:
         """Predict every observation of ``campaign`` (default: the model's own).
 
-        ``measured_profiles`` (test id -> Profiles) replaces the computed temperatures of the
-        components it names in the structural stage (the stage substitution of DESIGN 5).
+        ``measured`` (test id -> component -> (x_m, T_C)) replaces the computed beam temperatures
+        of the components it names in the structural stage (the stage substitution).
         """
-        eff = effects if isinstance(effects, EffectInputs) else effect_inputs(effects)
+        eff = effect_inputs(effects)
         c = self.campaign if campaign is None else campaign
         T = np.full(len(c.temperatures), np.nan)
         U = np.full(len(c.displacement), np.nan)
-        pre, profs, ok = {}, {}, True
-        tt, d = c.temperatures, c.displacement
+        pre, temps_by_test = {}, {}
         for t in c.tests:
-            prof = self.thermal(t, eff)
-            profs[t.id] = prof
-            rows = np.nonzero(tt.test_id == t.id)[0]
-            for i in rows:
-                x, Tc = prof[tt.component[i]]
-                T[i] = np.interp(tt.x_mm[i] * 1e-3, x, Tc)
-            sprof = dict(prof)
-            if measured_profiles is not None and t.id in measured_profiles:
-                sprof.update(measured_profiles[t.id])
-            rows = np.nonzero(d.test_id == t.id)[0]
-            u, res = self.structural(t, eff, sprof, d.force_N[rows])
-            U[rows] = u
-            pre[t.id] = (float(res.force1_N[0]), float(res.force2_N[0]))
-            ok &= res.converged
-        return Prediction(T, U, pre, bool(ok), profs)
+            temps = self.temperatures(t, eff)
+            temps_by_test[t.id] = temps
+            T[np.flatnonzero(c.temperatures.test_id == t.id)] = self._rows_of(t.id, temps, c)
+            if measured is not None and t.id in measured:
+                lay = self._layouts[t.id]
+                beam_T = dict(temps.beam)
+                beam_T.update({k: np.interp(lay.nodes_x_m[k], *p) for k, p in measured[t.id].items() if k in beam_T})
+                temps = dataclasses.replace(temps, beam=beam_T)
+            rows = np.flatnonzero(c.displacement.test_id == t.id)
+            U[rows], pre[t.id] = self.structural(t, eff, temps, c.displacement.force_N[rows])
+        return Prediction(T, U, pre, temps_by_test)
 
-    def temperature_at(self, effects, test: TestPoint, component: str, x_mm) -> np.ndarray:
-        """Model temperature of ``component`` at ``x_mm`` (array) in ``test`` [C]."""
-        eff = effects if isinstance(effects, EffectInputs) else effect_inputs(effects)
-        x, T = self.thermal(test, eff)[component]
-        return np.interp(np.asarray(x_mm, dtype=float) * 1e-3, x, T)
+    def _rows_of(self, test_id: str, temps: TestTemperatures, c: Campaign) -> np.ndarray:
+        """The test's sensor values in the rows of campaign ``c`` (a subset of the model's own)."""
+        if c is self.campaign:
+            return temps.sensors
+        own = self.campaign.temperatures
+        key = {(str(own.sensor[i])): k for k, i in enumerate(self._temp_rows[test_id])}
+        sub = c.temperatures
+        return np.array([temps.sensors[key[str(sub.sensor[i])]] for i in np.flatnonzero(sub.test_id == test_id)])
 
 
-def measured_profiles(campaign: Campaign, model_profiles: dict | None = None, spec=None) -> dict:
-    """Measured temperatures interpolated along each component, per test: test -> Profiles.
+def measured_profiles(campaign: Campaign, model_profiles: dict, spec) -> dict:
+    """Measured temperatures as section profiles along each component, per test (stage substitution).
 
-    Without ``model_profiles`` the profile is piecewise linear through the sensors (constant
-    beyond the outermost ones).  With them (test -> Profiles of the model) the model's profile
-    gives the interpolant its shape and the residual at the sensors (measured - model) is
-    interpolated and added, T = T_model + e(x), so that a component with one sensor keeps its
-    computed axial shape at the measured level.  With ``spec`` as well, the parts the sensors
-    cannot see take the residual of their closest neighbours: the screw under a nut without a screw
-    sensor there takes that nut's residual (the balls couple the two closely), and a spacer without
-    a sensor the mean residual of the two nuts.  Other components without a sensor are left out
-    (the structural stage keeps the computed ones).
+    The model's profile gives the interpolant its shape and the residual at the sensors (measured
+    minus model) is interpolated along x and added, T = T_model + e(x), so a part with one sensor
+    keeps its computed axial shape at the measured level.  The screw under a nut without a screw
+    sensor there takes that nut's residual (the balls couple the two closely), a spacer without a
+    sensor the mean residual of the two nuts.  Tests without readings are left out; so are the
+    other components without a sensor (the structural stage keeps the computed ones).
     """
     tt = campaign.temperatures
     out = {}
-    for t in campaign.test_ids:
-        prof = {}
+    for t in campaign.has_temperatures:
         m = tt.test_id == t
-        pts = {}
+        model = model_profiles[t]
+        res = {}
         for comp in sorted(set(tt.component[m])):
-            sel = m & (tt.component == comp)
+            sel = np.flatnonzero(m & (tt.component == comp))
             order = np.argsort(tt.x_mm[sel])
             xs = tt.x_mm[sel][order] * 1e-3
-            Ts = tt.T_C[sel][order]
-            if model_profiles is None:
-                prof[comp] = (xs, Ts)
-                continue
-            xm, Tm = model_profiles[t][comp]
-            pts[comp] = (xs, Ts - np.interp(xs, xm, Tm))
-        if model_profiles is not None:
-            if spec is not None:
-                nut_res = {n: float(np.mean(pts[n][1])) for n in ("nut1", "nut2") if n in pts}
-                if "screw" in pts:
-                    xs, es = pts["screw"]
-                    for n, e in nut_res.items():
-                        a, b = (v * 1e-3 for v in spec.thread_range_mm(n))
-                        if not np.any((xs >= a) & (xs <= b)):
-                            xs, es = np.append(xs, 0.5 * (a + b)), np.append(es, e)
-                    order = np.argsort(xs)
-                    pts["screw"] = (xs[order], es[order])
-                if "spacer" in model_profiles[t] and "spacer" not in pts and len(nut_res) == 2:
-                    xm = model_profiles[t]["spacer"][0]
-                    pts["spacer"] = (xm[:1], np.array([np.mean(list(nut_res.values()))]))
-            for comp, (xs, es) in pts.items():
-                xm, Tm = model_profiles[t][comp]
-                prof[comp] = (xm, Tm + np.interp(xm, xs, es))
-        out[t] = prof
+            res[comp] = (xs, tt.T_C[sel][order] - np.interp(xs, *model[comp]))
+        _complete_residuals(res, model, spec)
+        out[t] = {comp: (model[comp][0], model[comp][1] + np.interp(model[comp][0], *r)) for comp, r in res.items()}
     return out
+
+
+def _complete_residuals(res: dict, model: dict, spec) -> None:
+    """Give the screw under an unmeasured nut zone and an unmeasured spacer their neighbours' residual."""
+    nut_res = {n: float(np.mean(res[n][1])) for n in ("nut1", "nut2") if n in res}
+    if "screw" in res:
+        xs, es = res["screw"]
+        for n, e in nut_res.items():
+            a, b = (v * 1e-3 for v in spec.thread_range_mm(n))
+            if not np.any((xs >= a) & (xs <= b)):
+                xs, es = np.append(xs, 0.5 * (a + b)), np.append(es, e)
+        order = np.argsort(xs)
+        res["screw"] = (xs[order], es[order])
+    if "spacer" in model and "spacer" not in res and len(nut_res) == 2:
+        res["spacer"] = (model["spacer"][0][:1], np.array([np.mean(list(nut_res.values()))]))

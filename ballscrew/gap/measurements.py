@@ -5,8 +5,12 @@ tests.toml            [[test]] id, kind ("static" | "thermal"), ambient_C, rpm,
                       heat_pad_W (optional), nut_position_mm (optional), note (optional)
 load_displacement.csv test_id, force_N, displacement_um, std_um
 temperatures.csv      test_id, sensor, component, x_mm, T_C, std_C
+                      y_mm, z_mm (optional: the sensor's point on the part's surface)
 friction_torque.csv   rpm, torque_Nm                         (optional)
 ```
+
+tests.toml may hold a ``[sensors]`` table with the keys of the spec's (``displacement``,
+``temperature``): the bench's sensor layout for this campaign, replacing the spec's.
 
 Every defect raises :class:`~gap.errors.MeasurementError` naming file, line and column.
 """
@@ -30,6 +34,7 @@ TORQUE_FILE = "friction_torque.csv"
 
 DISP_COLUMNS = ("test_id", "force_N", "displacement_um", "std_um")
 TEMP_COLUMNS = ("test_id", "sensor", "component", "x_mm", "T_C", "std_C")
+TEMP_POINT_COLUMNS = ("y_mm", "z_mm")  # optional
 TORQUE_COLUMNS = ("rpm", "torque_Nm")
 KINDS = ("static", "thermal")
 
@@ -62,7 +67,7 @@ class DisplacementTable:
 
 @dataclass(frozen=True)
 class TemperatureTable:
-    """Temperature readings, shape (m,) each."""
+    """Temperature readings, shape (m,) each; ``y_mm``, ``z_mm`` NaN where the row gives no point."""
 
     test_id: np.ndarray
     sensor: np.ndarray
@@ -70,9 +75,19 @@ class TemperatureTable:
     x_mm: np.ndarray
     T_C: np.ndarray
     std_C: np.ndarray
+    y_mm: np.ndarray | None = None
+    z_mm: np.ndarray | None = None
+
+    def __post_init__(self):
+        for name in TEMP_POINT_COLUMNS:
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(len(self.test_id), np.nan))
 
     def __len__(self) -> int:
         return len(self.test_id)
+
+    def rows(self, mask) -> "TemperatureTable":
+        return TemperatureTable(*(getattr(self, f)[mask] for f in TEMP_COLUMNS + TEMP_POINT_COLUMNS))
 
 
 @dataclass(frozen=True)
@@ -84,6 +99,12 @@ class Campaign:
     temperatures: TemperatureTable
     friction_rpm: np.ndarray | None = None
     friction_torque_Nm: np.ndarray | None = None
+    sensors: object | None = None  # the bench's sensor layout (tests.toml [sensors]); None: the spec's
+
+    @property
+    def has_temperatures(self) -> tuple[str, ...]:
+        """Ids of the tests with at least one temperature reading."""
+        return tuple(t for t in self.test_ids if np.any(self.temperatures.test_id == t))
 
     @property
     def test_ids(self) -> tuple[str, ...]:
@@ -107,9 +128,10 @@ class Campaign:
         return Campaign(
             tests=tuple(x for x in self.tests if x.id in keep),
             displacement=DisplacementTable(*(getattr(d, f)[md] for f in DISP_COLUMNS)),
-            temperatures=TemperatureTable(*(getattr(t, f)[mt] for f in TEMP_COLUMNS)),
+            temperatures=t.rows(mt),
             friction_rpm=self.friction_rpm,
             friction_torque_Nm=self.friction_torque_Nm,
+            sensors=self.sensors,
         )
 
 
@@ -157,7 +179,7 @@ def _number(
     return value
 
 
-def _read_tests(folder: Path) -> tuple[TestPoint, ...]:
+def _read_tests(folder: Path) -> tuple[tuple[TestPoint, ...], dict | None]:
     path = folder / TESTS_FILE
     try:
         text = path.read_text(encoding="utf-8")
@@ -181,6 +203,9 @@ def _read_tests(folder: Path) -> tuple[TestPoint, ...]:
                 return i
         return lines[block]
 
+    unknown = sorted(set(data) - {"test", "sensors"})
+    if unknown:
+        raise MeasurementError(TESTS_FILE, None, unknown[0], "unknown top-level key; allowed: [[test]], [sensors]")
     entries = data.get("test")
     if not isinstance(entries, list) or not entries:
         raise MeasurementError(TESTS_FILE, None, "test", "no [[test]] tables; at least one is required")
@@ -225,7 +250,33 @@ def _read_tests(folder: Path) -> tuple[TestPoint, ...]:
                 note=str(e.get("note", "")),
             )
         )
-    return tuple(tests)
+    return tuple(tests), data.get("sensors")
+
+
+def _campaign_sensors(table, spec, text_lines):
+    """The [sensors] table of tests.toml validated as the spec's (MeasurementError naming the key)."""
+    from ballscrew.spec import SpecError
+    from ballscrew.spec._fields import from_dict
+    from ballscrew.spec.model import Sensors
+
+    line = next((i for i, ln in enumerate(text_lines, start=1) if ln.strip().startswith("[sensors")), None)
+    try:
+        sensors = from_dict(Sensors, table, "sensors")
+        spec.replace(sensors=sensors)
+    except SpecError as exc:
+        raise MeasurementError(TESTS_FILE, line, exc.field, str(exc)) from None
+    return sensors
+
+
+def _point(ln: int, r: dict) -> tuple[float, float]:
+    """(y_mm, z_mm) of a temperatures.csv row; NaN when both cells are empty or absent."""
+    cells = [r.get(c, "") for c in TEMP_POINT_COLUMNS]
+    if not any(cells):
+        return (float("nan"), float("nan"))
+    if not all(cells):
+        missing = TEMP_POINT_COLUMNS[cells.index("")]
+        raise MeasurementError(TEMP_FILE, ln, missing, "y_mm and z_mm go together; give both or neither")
+    return tuple(_number(TEMP_FILE, ln, c, v) for c, v in zip(TEMP_POINT_COLUMNS, cells))
 
 
 def load_campaign(folder: str | Path, spec) -> Campaign:
@@ -247,7 +298,10 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
     folder = Path(folder)
     if not folder.is_dir():
         raise MeasurementError(str(folder), None, None, "measurement folder does not exist")
-    tests = _read_tests(folder)
+    tests, sensor_table = _read_tests(folder)
+    sensors = None
+    if sensor_table is not None:
+        sensors = _campaign_sensors(sensor_table, spec, (folder / TESTS_FILE).read_text(encoding="utf-8").splitlines())
     ids = {t.id for t in tests}
     parts = set(spec.parts)
 
@@ -272,7 +326,7 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
             d[c].append(v)
 
     rows = _read_csv(folder / TEMP_FILE, TEMP_COLUMNS)
-    t = {c: [] for c in TEMP_COLUMNS}
+    t = {c: [] for c in TEMP_COLUMNS + TEMP_POINT_COLUMNS}
     seen = {}
     for ln, r in rows:
         if r["test_id"] not in ids:
@@ -300,7 +354,9 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
                 f"duplicate row for test {key[0]!r}, sensor {key[1]!r} (first at line {seen[key]})",
             )
         seen[key] = ln
-        for c, v in zip(TEMP_COLUMNS, (r["test_id"], r["sensor"], r["component"], x, T, s)):
+        for c, v in zip(
+            TEMP_COLUMNS + TEMP_POINT_COLUMNS, (r["test_id"], r["sensor"], r["component"], x, T, s, *_point(ln, r))
+        ):
             t[c].append(v)
 
     fr = fm = None
@@ -331,10 +387,11 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
             np.array(t["test_id"], dtype=object),
             np.array(t["sensor"], dtype=object),
             np.array(t["component"], dtype=object),
-            *(np.array(t[c], dtype=float) for c in TEMP_COLUMNS[3:]),
+            *(np.array(t[c], dtype=float) for c in TEMP_COLUMNS[3:] + TEMP_POINT_COLUMNS),
         ),
         friction_rpm=fr,
         friction_torque_Nm=fm,
+        sensors=sensors,
     )
 
 
@@ -357,6 +414,8 @@ def write_campaign(folder: str | Path, campaign: Campaign) -> None:
         if t.note:
             lines.append(f'note = "{t.note}"')
         lines.append("")
+    if campaign.sensors is not None:
+        lines += _toml_sensors(campaign.sensors)
     (folder / TESTS_FILE).write_text("\n".join(lines), encoding="utf-8")
 
     def _write(name, columns, table, fmt):
@@ -369,10 +428,35 @@ def write_campaign(folder: str | Path, campaign: Campaign) -> None:
     g = lambda v: f"{float(v):.6g}"  # noqa: E731
     s = str
     _write(DISP_FILE, DISP_COLUMNS, campaign.displacement, (s, g, lambda v: f"{float(v):.5f}", g))
-    _write(TEMP_FILE, TEMP_COLUMNS, campaign.temperatures, (s, s, s, g, lambda v: f"{float(v):.4f}", g))
+    tt = campaign.temperatures
+    fmt = (s, s, s, g, lambda v: f"{float(v):.4f}", g)
+    if np.any(np.isfinite(tt.y_mm)):
+        _write(TEMP_FILE, TEMP_COLUMNS + TEMP_POINT_COLUMNS, tt, fmt + (lambda v: "" if np.isnan(v) else g(v),) * 2)
+    else:
+        _write(TEMP_FILE, TEMP_COLUMNS, tt, fmt)
     if campaign.friction_rpm is not None:
         with open(folder / TORQUE_FILE, "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
             w.writerow(TORQUE_COLUMNS)
             for n, m in zip(campaign.friction_rpm, campaign.friction_torque_Nm):
                 w.writerow([g(n), f"{float(m):.6g}"])
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(float(v))
+
+
+def _toml_sensors(sensors) -> list[str]:
+    """The [sensors] table of tests.toml for a :class:`~ballscrew.spec.model.Sensors`."""
+    from ballscrew.spec._fields import to_dict
+
+    data = to_dict(sensors)
+    lines = ["[sensors.displacement]"]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in data.get("displacement", {}).items()]
+    for s in data.get("temperature", []):
+        lines += ["", "[[sensors.temperature]]"] + [f"{k} = {_toml_value(v)}" for k, v in s.items()]
+    return lines + [""]

@@ -14,94 +14,133 @@ from .effects import CATALOGUE
 from .measurements import Campaign
 
 
+def _cell(v) -> str:
+    """A Markdown table cell: pipes and angle brackets of user names escaped."""
+    return str(v).replace("|", "\\|").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def _flat(by_effect: dict) -> dict:
+    """{effect: {param: v}} -> {param: v}."""
+    return {k: v for e in by_effect.values() for k, v in e.items()}
+
+
 def _fmt_params(params: dict, std: dict) -> str:
     return ", ".join(f"{k} = {v:.4g} +- {std.get(k, float('nan')):.2g}" for k, v in params.items())
 
 
-def answers(d: Diagnosis, campaign: Campaign) -> list[str]:
-    """The three answers in plain words with numbers."""
-    out = []
+def _f(v, fmt: str = "{:.2f}") -> str:
+    return "n/a" if v is None else fmt.format(v)
+
+
+def _where_text(d: Diagnosis) -> str:
     w = d.where
     sens = sorted(w["sensors"], key=lambda r: -abs(r["z"]))
     steps = sorted(w["load_steps"], key=lambda r: -abs(r["z"]))
-    share = w["stage_share"]
     txt = "**Where.** "
     if sens:
         s = sens[0]
         txt += (
             f"The largest temperature residual is {s['residual_K']:+.2f} K (z = {s['z']:+.1f}) at sensor "
-            f"`{s['sensor']}` ({s['component']}, x = {s['x_mm']:.0f} mm) in test `{s['test_id']}`. "
+            f"`{_cell(s['sensor'])}` ({s['component']}, x = {s['x_mm']:.0f} mm) in test `{_cell(s['test_id'])}`. "
         )
     if steps:
         s = steps[0]
         txt += (
             f"The largest displacement residual is {s['residual_um']:+.3f} um (z = {s['z']:+.1f}) at "
-            f"{s['force_N']:.0f} N in test `{s['test_id']}`. "
+            f"{s['force_N']:.0f} N in test `{_cell(s['test_id'])}`. "
         )
     dec = max(w["decomposition"], key=lambda r: abs(r["offset_um"]) + abs(r["slope_um_per_kN"]))
     txt += (
-        f"Split into shape, the largest displacement gap (test `{dec['test_id']}`) is an offset of "
+        f"Split into shape, the largest displacement gap (test `{_cell(dec['test_id'])}`) is an offset of "
         f"{dec['offset_um']:+.3f} um, a slope of {dec['slope_um_per_kN']:+.3f} um/kN and a curvature of "
-        f"{dec['curvature']:+.4f} um/kN^2. Running the structural stage on the measured temperatures removes "
-        f"{100 * share['thermal']:.0f} % of the displacement gap: {100 * share['thermal']:.0f} % lies in the "
-        f"thermal stage, {100 * share['structural']:.0f} % in the structural stage."
+        f"{dec['curvature']:+.4f} um/kN^2. "
     )
-    out.append(txt)
-    top = d.ranking[0]
-    if d.verdict == "effect":
-        txt = (
-            f"**Which.** `{top.effect}` ({CATALOGUE[top.effect].description}): "
-            f"{_fmt_params(top.params, top.param_std)}; it lowers BIC by {top.delta_bic:.1f}."
+    share = w["stage_share"]
+    if share["thermal"] is None:
+        txt += f"The stage split is {share['note']}."
+    else:
+        txt += (
+            f"Running the structural stage on the measured temperatures removes {100 * share['thermal']:.0f} % "
+            f"of the displacement gap ({share['note']}): {100 * share['thermal']:.0f} % lies in the thermal "
+            f"stage, {100 * share['structural']:.0f} % in the structural stage."
         )
+    return txt
+
+
+def _which_text(d: Diagnosis) -> str:
+    top = d.ranking[0]
+    notes = (" " + " ".join(f"Note: {n}." for n in d.notes)) if d.notes else ""
+    if d.verdict == "effect":
+        rows = [d.row(e) for e in d.best]
+        names = " + ".join(
+            f"`{r.effect}` ({CATALOGUE[r.effect].description}: {_fmt_params(r.params, r.param_std)})" for r in rows
+        )
+        txt = f"**Which.** {names}; it lowers BIC by {rows[0].delta_bic:.1f}."
         if len(d.selection) > 1:
             last = d.selection[-1]
             txt += (
-                f" Forward selection adds {', '.join('`%s`' % e for e in last['effects'][1:])} "
-                f"(BIC lowered by {last['delta_bic']:.1f} in total)."
+                f" Forward selection needed {len(last['effects'])} effects: "
+                f"{', '.join('`%s`' % e for e in last['effects'])}, jointly "
+                f"{_fmt_params(_flat(last['params']), _flat(last['param_std']))}"
+                f" (BIC lowered by {last['delta_bic']:.1f} in total)."
             )
-    elif d.verdict == "indistinguishable":
+        return txt + notes
+    if d.verdict == "indistinguishable":
         sep = d.separating or {}
         where = (
             f"a temperature sensor on {sep.get('component')} at x = {sep.get('x_mm', 0):.0f} mm in test "
-            f"`{sep.get('test_id')}`"
+            f"`{_cell(sep.get('test_id'))}`"
             if sep.get("kind") == "temperature"
-            else f"the displacement at {sep.get('force_N', 0):.0f} N in test `{sep.get('test_id')}`"
+            else f"the displacement at {sep.get('force_N', 0):.0f} N in test `{_cell(sep.get('test_id'))}`"
         )
-        txt = (
+        return (
             f"**Which.** The data cannot tell {' and '.join('`%s`' % e for e in d.best)} apart "
             f"(parameter correlation {sep.get('correlation', float('nan')):.2f}; BIC lowered by "
             + ", ".join(f"{r.delta_bic:.1f}" for r in d.ranking if r.effect in d.best)
             + f"). The measurement that would separate them is {where}, where the two fitted models differ "
             f"by {sep.get('difference', float('nan')):.3g} {sep.get('unit', '')} "
-            f"({sep.get('z', float('nan')):.1f} std)."
+            f"({sep.get('z', float('nan')):.1f} std)." + notes
         )
-    elif d.verdict == "none":
-        txt = (
+    if d.verdict == "none":
+        return (
             f"**Which.** No significant effect: none lowers BIC by 6 or more (best `{top.effect}`, "
-            f"{top.delta_bic:.1f}); chi2 = {d.chi2_before:.1f} for {d.n} observations is within the noise."
+            f"{top.delta_bic:.1f}); chi2 = {d.chi2_before:.1f} for {d.n} observations is within the noise." + notes
+        )
+    return (
+        f"**Which.** Not explained by the catalogue within its physical ranges: chi2 = {d.chi2_after:.1f} for "
+        f"{d.n} observations (noise limit {d.noise_level['chi2_noise_limit']:.1f}); the best single effect "
+        f"`{top.effect}` lowers BIC by {top.delta_bic:.1f}." + notes
+    )
+
+
+def _how_far_text(d: Diagnosis) -> str:
+    top = d.row(d.best[0]) if d.best else d.ranking[0]
+    txt = (
+        f"**How far.** With `{top.effect}` the normalised residual RMS goes from {top.rms_before:.2f} to "
+        f"{top.rms_after:.2f} on the fitted data ({top.rms_K_before or 0:.3f} -> {top.rms_K_after or 0:.3f} K, "
+        f"{top.rms_um_before:.3f} -> {top.rms_um_after:.3f} um)"
+    )
+    if top.heldout_rms_before is None:
+        txt += (
+            "; the held-out check was not run ("
+            + ("one test only" if len(d.where["decomposition"]) < 2 else "not requested or not a leading effect")
+            + ")."
         )
     else:
-        txt = (
-            f"**Which.** Not explained by the catalogue: the best explanation (`{top.effect}`, BIC lowered by "
-            f"{top.delta_bic:.1f}) leaves chi2 = {d.chi2_after:.1f} for {d.n} observations, above the noise "
-            f"limit {d.noise_level['chi2_noise_limit']:.1f}."
+        txt += (
+            f" and from {top.heldout_rms_before:.2f} to {top.heldout_rms_after:.2f} on held-out tests (leave one "
+            f"test out; {_f(top.heldout_rms_K_before, '{:.3f}')} -> {_f(top.heldout_rms_K_after, '{:.3f}')} K, "
+            f"{_f(top.heldout_rms_um_before, '{:.3f}')} -> {_f(top.heldout_rms_um_after, '{:.3f}')} um): the "
+            f"held-out gap shrinks by {100 * top.heldout_shrink:.0f} %."
         )
-    out.append(txt)
-    shrink = 1.0 - top.heldout_rms_after / top.heldout_rms_before if top.heldout_rms_before > 0 else float("nan")
-    out.append(
-        f"**How far.** With `{top.effect}` the normalised residual RMS goes from {top.rms_before:.2f} to "
-        f"{top.rms_after:.2f} on the fitted data ({top.rms_K_before:.3f} -> {top.rms_K_after:.3f} K, "
-        f"{top.rms_um_before:.3f} -> {top.rms_um_after:.3f} um) and from {top.heldout_rms_before:.2f} to "
-        f"{top.heldout_rms_after:.2f} on held-out tests (leave one test out; {top.heldout_rms_K_before:.3f} -> "
-        f"{top.heldout_rms_K_after:.3f} K, {top.heldout_rms_um_before:.3f} -> {top.heldout_rms_um_after:.3f} um): "
-        f"the held-out gap shrinks by {100 * shrink:.0f} %."
-        + (
-            ""
-            if d.verdict in ("effect", "indistinguishable")
-            else " (The effect is not significant; this is for reference.)"
-        )
-    )
-    return out
+    if d.verdict not in ("effect", "indistinguishable"):
+        txt += " (The effect is not the verdict; this is for reference.)"
+    return txt
+
+
+def answers(d: Diagnosis, campaign: Campaign) -> list[str]:
+    """The three answers in plain words with numbers."""
+    return [_where_text(d), _which_text(d), _how_far_text(d)]
 
 
 def _table(rows: list[dict], cols: list[str], fmt: dict | None = None) -> list[str]:
@@ -110,26 +149,45 @@ def _table(rows: list[dict], cols: list[str], fmt: dict | None = None) -> list[s
     for r in rows:
         cells = []
         for c in cols:
-            v = r[c]
-            cells.append(fmt.get(c, "{:.4g}").format(v) if isinstance(v, float) else str(v))
+            v = r.get(c)
+            cells.append(fmt.get(c, "{:.4g}").format(v) if isinstance(v, float) else _cell("" if v is None else v))
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
+def _model_lines(d: Diagnosis) -> list[str]:
+    m, t = d.model, d.timings_s
+    if m.get("backend") == "3d":
+        size = (f"3D thermal (coarse mesh {m['mesh_size_mm']:g} / {m['nut_size_mm']:g} mm at the nuts, "
+                f"{m['nodes']} nodes, {m['tetrahedra']} tetrahedra) + reduction + beam model")  # fmt: skip
+    else:
+        size = f"1D thermal (beam element {m.get('beam_element_mm', 0):g} mm) + beam model"
+    ds = m["displacement_sensor"]
+    return [
+        "## The model and the sensors",
+        "",
+        f"Backend: {size}; {m.get('thermal_solves', 0)} thermal operator solves; {t.get('total', 0):.1f} s. "
+        f"Temperatures read: {m['reads']}.",
+        "",
+        f"Displacement sensor: nut 1 at x = {ds['nut_x_mm']:g} mm minus the screw at x = {ds['screw_x_mm']:g} mm, "
+        f"fixture {ds['fixture_length_mm']:g} mm at the temperature of {ds['fixture_temperature']}, zero offset "
+        f"{ds['offset_um']:g} um.",
+        "",
+    ] + _table(m["sensor_points"], ["sensor", "component", "x_mm", "reads", "y_mm", "z_mm"],
+               {"x_mm": "{:.1f}", "y_mm": "{:.1f}", "z_mm": "{:.1f}"}) + [""]  # fmt: skip
+
+
 def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str) -> None:
-    lines = [
-        f"# Sim-to-real gap: `{spec_name}`",
-        "",
-        f"Verdict: **{d.verdict}**" + (f" ({', '.join(d.best)})" if d.best else ""),
-        "",
-    ]
+    lines = [f"# Sim-to-real gap: `{_cell(spec_name)}`", "", f"Verdict: **{d.verdict}**"
+             + (f" ({', '.join(d.best)})" if d.best else ""), ""]  # fmt: skip
     for a in answers(d, campaign):
         lines += [a, ""]
+    lines += _model_lines(d)
     lines += [
         "## Effect ranking (each effect fitted alone)",
         "",
         "RMS normalised by the measurement std, after calibrating the nuisance material data within their "
-        "tolerances; held-out: leave one test out.",
+        "tolerances; held-out: leave one test out (n/a: not computed).",
         "",
     ]
     rows = [
@@ -138,13 +196,14 @@ def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str)
             "params": _fmt_params(r.params, r.param_std),
             "delta_bic": r.delta_bic,
             "rms": f"{r.rms_before:.2f} -> {r.rms_after:.2f}",
-            "held-out rms": f"{r.heldout_rms_before:.2f} -> {r.heldout_rms_after:.2f}",
-            "K": f"{r.rms_K_before:.3f} -> {r.rms_K_after:.3f}",
-            "um": f"{r.rms_um_before:.3f} -> {r.rms_um_after:.3f}",
+            "held-out rms": f"{_f(r.heldout_rms_before)} -> {_f(r.heldout_rms_after)}",
+            "at bound": ", ".join(r.at_bound) or "-",
+            "identifiable": "yes" if r.identifiable else "no",
         }
         for r in d.ranking
     ]
-    lines += _table(rows, ["effect", "params", "delta_bic", "rms", "held-out rms", "K", "um"], {"delta_bic": "{:.1f}"})
+    lines += _table(rows, ["effect", "params", "delta_bic", "rms", "held-out rms", "at bound", "identifiable"],
+                    {"delta_bic": "{:.1f}"})  # fmt: skip
     if d.selection:
         lines += ["", "## Forward selection", ""]
         lines += _table(
@@ -152,27 +211,16 @@ def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str)
             ["effects", "delta_bic", "chi2"],
             {"delta_bic": "{:.1f}", "chi2": "{:.1f}"},
         )
-    if d.verification:
-        v = d.verification
-        lines += [
-            "",
-            f"## Check on the {v['backend']} pipeline stages",
-            "",
-            f"Refitted there: {v['params']} (std {v['param_std']}). Normalised residual RMS of the pipeline model "
-            f"{v['rms_before']:.2f} -> {v['rms_after']:.2f} ({v['rms_K_before']:.3f} -> {v['rms_K_after']:.3f} K, "
-            f"{v['rms_um_before']:.3f} -> {v['rms_um_after']:.3f} um).",
-        ]
-    lines += [
-        "",
-        "## Stage substitution",
-        "",
-        "Displacement chi2 with the computed temperatures "
-        f"{d.where['stage_share']['chi2_model']:.1f}, with the measured "
-        f"ones {d.where['stage_share']['chi2_measured_temperatures']:.1f}.",
-        "",
-        "## Temperature residuals (measured - model)",
-        "",
-    ]
+    share = d.where["stage_share"]
+    lines += ["", "## Stage substitution", ""]
+    if share["thermal"] is None:
+        lines.append(f"The stage split is {share['note']}.")
+    else:
+        lines.append(
+            f"Displacement chi2 with the computed temperatures {share['chi2_model']:.1f}, with the measured ones "
+            f"{share['chi2_measured_temperatures']:.1f} ({share['note']})."
+        )
+    lines += ["", "## Temperature residuals (measured - model)", ""]
     lines += _table(
         d.where["sensors"],
         ["test_id", "sensor", "component", "x_mm", "measured_C", "model_C", "residual_K", "z"],

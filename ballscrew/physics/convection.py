@@ -151,3 +151,12 @@ def h_radiation_W_per_m2K(emissivity, T_s_C, T_air_C):
     Ts = np.asarray(T_s_C, dtype=float) + KELVIN
     Ta = T_air_C + KELVIN
     return emissivity * SIGMA_W_PER_M2K4 * (Ts**2 + Ta**2) * (Ts + Ta)
+
+
+def h_radiation_tangent_W_per_m2K(emissivity, T_s_C):
+    """d/dT_s of the radiated flux eps sigma (T_s^4 - T_a^4): 4 eps sigma T_s^3 (T_s in kelvin).
+
+    The tangent of the radiation law, for the linearisation of the steady problem about a state
+    (the secant coefficient of :func:`h_radiation_W_per_m2K` reproduces the state itself)."""
+    Ts = np.asarray(T_s_C, dtype=float) + KELVIN
+    return 4.0 * emissivity * SIGMA_W_PER_M2K4 * Ts**3

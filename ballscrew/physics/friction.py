@@ -81,3 +81,85 @@ def friction_heat_W(spec, ball_normal_load_N: Mapping[str, object] | None = None
     share = {n: (loads[n] / total if total > 0 else 0.5) for n in NUTS}
     Q = friction_torque_Nm(spec, loads) * angular_speed_rad_per_s(spec.operation.rpm)
     return Q, share
+
+
+# ------------------------------------------------------------------------ the named heat sources
+SOURCE_NAMES = (
+    "nut1_raceway",  # Q_n of nut 1, uniform on its raceway (bore)
+    "nut2_raceway",
+    "screw_band",  # the uniform part of Q_s over the working band
+    "screw_zones",  # the part of Q_s that follows the time-averaged ball zones
+    "bearing_fixed",  # heat of the support bearings at their seats
+    "bearing_floating",
+    "heat_pad",  # the heating mat on the table (reference sec. 6.2)
+    "table_heat",  # heat entering nut 1 through the table and support structure
+)
+
+
+def heat_sources_W(
+    spec,
+    ball_normal_load_N: Mapping[str, object] | None = None,
+    *,
+    nut_share: float | None = None,
+    zone_share: float | None = None,
+    table_heat_W: float = 0.0,
+    bearing_heat_each_W: float = 0.0,
+) -> dict[str, float]:
+    """Power of every named heat source of the model [W] (the one place of eqs. 3.4-3.6).
+
+    Q_ns = M omega (eq. 3.5); Q_n = s Q_ns goes to the nut raceways in proportion to the nuts'
+    normal loads, Q_s = Q_ns - Q_n to the screw (eq. 3.4), a share z of it along the
+    time-averaged ball zones (:func:`screw_zone_density_per_m`), the rest uniform over the working
+    band.  Each support bearing dissipates the spec's own heat plus ``bearing_heat_each_W``.
+
+    Parameters
+    ----------
+    nut_share : s, default the spec's ``operation.heat_partition_nut``
+    zone_share : z, default the spec's ``operation.screw_heat_zone_share``
+    table_heat_W : heat into nut 1 through the table [W] (the diagnosis's ``table_heat``)
+    bearing_heat_each_W : extra heat of each support bearing [W] (``bearing_heat``)
+    """
+    op = spec.operation
+    s = op.heat_partition_nut if nut_share is None else float(nut_share)
+    z = op.screw_heat_zone_share if zone_share is None else float(zone_share)
+    for name, v in (("nut_share", s), ("zone_share", z)):
+        if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+            raise SourceError(f"{name}: {v!r}; allowed: 0..1")
+    for name, v in (("table_heat_W", table_heat_W), ("bearing_heat_each_W", bearing_heat_each_W)):
+        if not (math.isfinite(v) and v >= 0.0):
+            raise SourceError(f"{name}: {v!r}; allowed: a finite power >= 0 W")
+    Q_ns, share = friction_heat_W(spec, ball_normal_load_N) if op.rpm > 0 else (0.0, {n: 0.5 for n in NUTS})
+    Q_n, Q_s = s * Q_ns, (1.0 - s) * Q_ns
+    return {
+        "nut1_raceway": Q_n * share["nut1"],
+        "nut2_raceway": Q_n * share["nut2"],
+        "screw_band": (1.0 - z) * Q_s,
+        "screw_zones": z * Q_s,
+        "bearing_fixed": op.bearing_heat_fixed_W + bearing_heat_each_W,
+        "bearing_floating": op.bearing_heat_floating_W + bearing_heat_each_W,
+        "heat_pad": op.heat_pad_W,
+        "table_heat": float(table_heat_W),
+    }
+
+
+def screw_zone_density_per_m(spec, x_m, nut_share: Mapping[str, float] | None = None) -> np.ndarray:
+    """Time-averaged density [1/m] of the screw's friction heat along x when it follows the balls.
+
+    The nut pair travels over the stroke S at constant speed (the bench's pendulum motion,
+    reference ch. 5), so the offset s of the ball zones [a_n + s, b_n + s] is uniform on
+    [-S/2, S/2]; a point x is under nut n's balls a fraction f_n(x) = |[x - b_n, x - a_n] ^
+    [-S/2, S/2]| / S of the time.  The density sum_n w_n f_n(x) / (b_n - a_n), with the nuts'
+    shares w_n (their normal loads, default equal), integrates to 1 (S = 0: uniform on the zones).
+    """
+    x = np.asarray(x_m, dtype=float)
+    S = 1e-3 * spec.operation.stroke_mm
+    w = nut_share or {n: 0.5 for n in NUTS}
+    out = np.zeros_like(x)
+    for n in NUTS:
+        a, b = (1e-3 * v for v in spec.thread_range_mm(n))
+        if S > 0:
+            f = np.clip(np.minimum(x - a, 0.5 * S) - np.maximum(x - b, -0.5 * S), 0.0, None) / S
+        else:
+            f = ((x >= a) & (x <= b)).astype(float)
+        out += w[n] * f / (b - a)
+    return out

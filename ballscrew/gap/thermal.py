@@ -1,0 +1,305 @@
+"""The thermal stage of the diagnosis's forward model, on the project's own 1D or 3D models.
+
+Both give, for a test and a set of effects, a :class:`TestTemperatures`: the temperatures at the
+beam nodes (what :func:`beam.solve` takes), at the campaign's temperature sensors, the volume
+mean of every part, and the section-mean profile of every part (for the stage substitution and
+the plots).
+
+- ``"1d"``: the reference's 1D model (section 4.3, :mod:`beam.thermal1d`), per test and operator
+  its unit responses with h frozen at the test's operating point; :meth:`exact` solves a state
+  without linearising.  It has section means only, so every sensor reads the section mean at its
+  x (the report says so).
+- ``"3d"``: one mesh (:func:`fem3d.mesh.mesh_spec`) for the campaign.  Per test and thermal
+  operator (the factors on the nut-screw and nut-table conductance and on convection) the test's
+  solved state and the tangent unit responses of every named source about it
+  (:func:`fem3d.thermal.unit_responses`, :mod:`fem3d.tangent`) are reduced once onto the rows the
+  diagnosis needs: the section means at the beam nodes and at section-mean sensors
+  (:meth:`reduce.PlaneCuts.mean_operator`), the point values at the sensors' surface points
+  (:mod:`fem3d.probe`) and the part means.  Any set of source powers or air temperature then
+  costs one small product, T = T_air + theta_0 + sum_s (P_s - P_s0) u_s, right to first order
+  about the test's own operating point; :meth:`exact` solves a state without linearising (the
+  forward model corrects its linearisation with it near a fit).  The operator factors are tabulated on a
+  log-spaced grid inside their bounds (:func:`operator_grid`, the nominal 1 a grid point) and the
+  reduced responses interpolated by a cubic spline in log(factor); a state with two factors off
+  nominal is solved directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from ballscrew.errors import InputError, SolveError
+from ballscrew.physics.friction import SOURCE_NAMES
+
+from . import effects as fx
+from .effects import EffectInputs
+from .layout import temperature_points_mm
+
+log = logging.getLogger(__name__)
+
+GRID_PER_SIDE = 3  # grid factors on each side of the nominal 1 (7 per operator effect)
+NON_BEAM_SPACING_M = 0.01  # section rows along parts the beam does not model (table, bearings)
+
+
+@dataclass(frozen=True)
+class TestTemperatures:
+    """Temperatures of one test [C]: at the beam nodes (component -> (n_i,)), at the test's
+    temperature rows (in campaign order), part volume means, and section-mean profiles
+    (component -> (x_m, T_C))."""
+
+    beam: dict
+    sensors: np.ndarray
+    part_mean: dict
+    profiles: dict
+
+    def plus(self, other: "TestTemperatures", sign: float = 1.0) -> "TestTemperatures":
+        """self + sign * other, field by field (the profiles share their x)."""
+        return TestTemperatures(
+            {c: v + sign * other.beam[c] for c, v in self.beam.items()},
+            self.sensors + sign * other.sensors,
+            {p: v + sign * other.part_mean[p] for p, v in self.part_mean.items()},
+            {c: (x, T + sign * other.profiles[c][1]) for c, (x, T) in self.profiles.items()},
+        )
+
+
+def operator_grid(effect_id: str, per_side: int = GRID_PER_SIDE) -> np.ndarray:
+    """Factors at which the reduced responses of an operator effect are tabulated, (2 per_side + 1,).
+
+    Log-spaced from the lower bound to 1 and from 1 to the upper bound, so the nominal operator
+    is a grid point and the off state is exact."""
+    if effect_id not in fx.THERMAL_OPERATOR_EFFECTS:
+        raise InputError(f"operator_grid: {effect_id!r}; allowed {fx.THERMAL_OPERATOR_EFFECTS}")
+    if not (isinstance(per_side, int) and per_side >= 2):
+        raise InputError(f"per_side = {per_side!r}: allowed an integer >= 2")
+    p = fx.get(effect_id).params[0]
+    lo = np.geomspace(p.lower, 1.0, per_side + 1)
+    hi = np.geomspace(1.0, p.upper, per_side + 1)
+    return np.concatenate([lo[:-1], [1.0], hi[1:]])
+
+
+class Thermal1D:
+    """The 1D thermal model per test, h frozen at the test's operating point (section means only)."""
+
+    name = "1d"
+    reads_points = False
+
+    def __init__(self, specs: dict, layouts: dict, campaign):
+        self.specs, self.layouts, self.campaign = specs, layouts, campaign
+        self.n_solves = 0
+        self._cache: dict = {}
+
+    def responses(self, test_id: str, op: tuple):
+        from beam import thermal1d
+
+        key = (test_id, *(round(f, 12) for f in op))
+        if key not in self._cache:
+            cond, conv, table = op
+            r = thermal1d.unit_responses(
+                self.specs[test_id], self.layouts[test_id], nut_screw_conductance_factor=cond,
+                convection_factor=conv, nut_table_conductance_factor=table,
+            )  # fmt: skip
+            if not r.converged:
+                raise SolveError(f"1d thermal of test {test_id!r} at operator factors {op} did not converge")
+            self.n_solves += 1
+            self._cache[key] = r
+        return self._cache[key]
+
+    def __call__(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
+        return self._temps(test_id, self.responses(test_id, eff.operator).fields(powers, air_C))
+
+    def exact(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
+        """The nonlinear 1D solve at this state (h iterated, not linearised)."""
+        from beam import thermal1d
+
+        s = self.specs[test_id]
+        cond, conv, table = eff.operator
+        r = thermal1d.solve(
+            s, self.layouts[test_id], sources_W=powers, nut_screw_conductance_factor=cond, convection_factor=conv,
+            nut_table_conductance_factor=table, ambient_offset_K=air_C - s.operation.ambient_C,
+        )  # fmt: skip
+        if not r.converged:
+            raise SolveError(f"1d thermal of test {test_id!r} did not converge ({r.iterations} iterations)")
+        return self._temps(test_id, {c: (np.asarray(x), np.asarray(T)) for c, (x, T) in r.fields.items()})
+
+    def _temps(self, test_id: str, profiles: dict) -> TestTemperatures:
+        tt = self.campaign.temperatures
+        rows = np.flatnonzero(tt.test_id == test_id)
+        sensors = np.array([np.interp(tt.x_mm[i] * 1e-3, *profiles[tt.component[i]]) for i in rows])
+        means = {c: float(np.trapezoid(T, x) / (x[-1] - x[0])) for c, (x, T) in profiles.items()}
+        beam = {c: T for c, (x, T) in profiles.items() if c in self.layouts[test_id].nodes_x_m}
+        return TestTemperatures(beam, sensors, means, profiles)
+
+
+class Thermal3D:
+    """Reduced unit responses of the 3D model per test and operator (see the module docstring)."""
+
+    name = "3d"
+    reads_points = True
+
+    def __init__(self, spec, specs: dict, layouts: dict, campaign, mesh, interpolate: bool = True,
+                 probe_tolerance_m: float = 1.5e-3):  # fmt: skip
+        from fem3d.probe import probe
+        from reduce import cut_planes
+
+        self.spec, self.specs, self.layouts, self.campaign, self.mesh = spec, specs, layouts, campaign, mesh
+        self.interpolate = bool(interpolate)
+        self.n_solves = 0
+        self._cache: OrderedDict = OrderedDict()
+        self._splines: dict = {}
+        self._P0: dict = {}
+        lay = next(iter(layouts.values()))
+        tt = campaign.temperatures
+        pts = temperature_points_mm(spec, campaign)
+        mean_rows = ~np.isfinite(pts[:, 0])
+        nodes, self._beam_idx = self._section_nodes(lay, tt, mean_rows)
+        cuts = cut_planes(mesh.points_m, mesh.tets, mesh.tet_part, mesh.part_names, nodes)
+        off = cuts.row_offsets
+        self._profile_rows = {
+            c: (np.array(cuts.x_m[off[k] : off[k + 1]]), off[k]) for k, c in enumerate(cuts.components)
+        }
+        blocks = [cuts.mean_operator()]
+        self._sensor_row = np.empty(len(tt), dtype=int)
+        for i in np.flatnonzero(mean_rows):
+            x0, o = self._profile_rows[tt.component[i]]
+            self._sensor_row[i] = o + int(np.argmin(np.abs(x0 - tt.x_mm[i] * 1e-3)))
+        if np.any(~mean_rows):
+            sel = np.flatnonzero(~mean_rows)
+            names = [f"sensor {tt.sensor[i]!r} of test {tt.test_id[i]!r}" for i in sel]
+            pr = probe(mesh, 1e-3 * pts[sel], [str(c) for c in tt.component[sel]], probe_tolerance_m, names)
+            self._sensor_row[sel] = cuts.x_m.size + np.arange(sel.size)
+            blocks.append(pr.weights)
+        blocks.append(_part_mean_operator(mesh))
+        import scipy.sparse as sp
+
+        self._rows = sp.vstack(blocks).tocsr()
+        self._part_row0 = self._rows.shape[0] - len(mesh.part_names)
+
+    def _section_nodes(self, lay, tt, mean_rows):
+        """Section planes per part: the beam nodes, evenly spaced rows on the other parts, and the
+        x of every section-mean sensor; with the index of each beam node among them."""
+        nodes, beam_idx = {}, {}
+        for p in self.mesh.part_names:
+            if p in lay.nodes_x_m:
+                base = np.asarray(lay.nodes_x_m[p])
+            else:
+                a, b = (1e-3 * v for v in self.spec.part_range_mm(p))
+                base = np.linspace(a, b, max(3, int(round((b - a) / NON_BEAM_SPACING_M)) + 1))
+            extra = tt.x_mm[mean_rows & (tt.component == p)] * 1e-3
+            x = np.unique(np.round(np.concatenate([base, extra]) / 1e-12) * 1e-12)
+            nodes[p] = x
+            if p in lay.nodes_x_m:
+                beam_idx[p] = np.searchsorted(x, np.round(base / 1e-12) * 1e-12)
+        return nodes, beam_idx
+
+    # ------------------------------------------------------------------ operator solves
+    def _solve_operator(self, test_id: str, op: tuple) -> np.ndarray:
+        """The test's state rise [K] and tangent unit responses [K/W] at operator factors ``op``,
+        reduced onto the rows, shape (1 + n_sources, n_rows)."""
+        from fem3d.thermal import unit_responses
+
+        key = (test_id, *(round(f, 12) for f in op))
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        ur = unit_responses(self.mesh, self._problem(test_id, op), tangent=True)
+        if not ur.converged:
+            raise SolveError(f"3d thermal of test {test_id!r} at operator factors {op} did not converge")
+        self.n_solves += 1
+        U = np.column_stack([ur.responses_K_per_W.get(n, np.zeros(self.mesh.n_nodes)) for n in SOURCE_NAMES])
+        # row 0: the state's rise at the test's own powers P0; rows 1..: the tangent responses
+        R = np.vstack([self._rows @ ur.state_rise_K, np.asarray(self._rows @ U).T])
+        R.flags.writeable = False
+        self._cache[key] = R
+        return R
+
+    def _problem(self, test_id: str, op: tuple, powers: dict | None = None):
+        from fem3d.problem import problem_from_spec
+
+        cond, conv, table = op
+        return dataclasses.replace(
+            problem_from_spec(self.specs[test_id], self.mesh, sources_W=powers),
+            nut_screw_conductance_factor=cond,
+            convection_factor=conv,
+            nut_table_conductance_factor=table,
+        )
+
+    def exact(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
+        """The nonlinear 3D solve at this state (h iterated, not linearised), read on the same rows."""
+        from fem3d.thermal import solve
+
+        s = self.specs[test_id]
+        prob = self._problem(test_id, eff.operator, powers)
+        prob = dataclasses.replace(prob, ambient_offset_K=air_C - s.operation.ambient_C)
+        res = solve(self.mesh, prob)
+        self.n_solves += 1
+        if not res.converged:
+            raise SolveError(f"3d thermal of test {test_id!r} at {eff.operator} did not converge")
+        return self._temps(test_id, self._rows @ res.T_C)
+
+    def _spline(self, test_id: str, k: int):
+        from scipy.interpolate import CubicSpline
+
+        key = (test_id, k)
+        if key not in self._splines:
+            g = operator_grid(fx.THERMAL_OPERATOR_EFFECTS[k])
+            ops = []
+            for f in g:
+                op = [1.0, 1.0, 1.0]
+                op[k] = float(f)
+                ops.append(self._solve_operator(test_id, tuple(op)))
+            self._splines[key] = CubicSpline(np.log(g), np.stack(ops), axis=0)
+        return self._splines[key]
+
+    def responses(self, test_id: str, op: tuple) -> np.ndarray:
+        """Reduced state rise and tangent responses at ``op``, shape (1 + n_sources, n_rows):
+        interpolated when one factor is off nominal, else solved."""
+        off = [k for k, f in enumerate(op) if f != 1.0]
+        if self.interpolate and len(off) == 1:
+            sp = self._spline(test_id, off[0])
+            lf = np.log(op[off[0]])
+            if sp.x[0] <= lf <= sp.x[-1]:  # no extrapolation
+                return sp(lf)
+        return self._solve_operator(test_id, tuple(op))
+
+    def __call__(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
+        P = np.array([powers.get(n, 0.0) for n in SOURCE_NAMES])
+        P0 = self._own_powers(test_id)
+        if np.any(P != 0.0) or np.any(P0 != 0.0):
+            R = self.responses(test_id, eff.operator)
+            T = air_C + R[0] + (P - P0) @ R[1:]
+        else:  # no heat: the air temperature whatever the operator
+            T = np.full(self._rows.shape[0], air_C)
+        return self._temps(test_id, T)
+
+    def _own_powers(self, test_id: str) -> np.ndarray:
+        from ballscrew.physics.friction import heat_sources_W
+
+        if test_id not in self._P0:
+            P = heat_sources_W(self.specs[test_id])
+            self._P0[test_id] = np.array([P.get(n, 0.0) for n in SOURCE_NAMES])
+        return self._P0[test_id]
+
+    def _temps(self, test_id: str, T: np.ndarray) -> TestTemperatures:
+        profiles = {c: (x, T[o : o + x.size]) for c, (x, o) in self._profile_rows.items()}
+        beam = {c: profiles[c][1][idx] for c, idx in self._beam_idx.items()}
+        rows = np.flatnonzero(self.campaign.temperatures.test_id == test_id)
+        means = {p: float(T[self._part_row0 + k]) for k, p in enumerate(self.mesh.part_names)}
+        return TestTemperatures(beam, T[self._sensor_row[rows]], means, profiles)
+
+
+def _part_mean_operator(mesh):
+    """Volume mean of the P1 field over each part as sparse rows, shape (n_parts, N):
+    int T dV = sum over tetrahedra of V_t times the mean of its four nodal values."""
+    import scipy.sparse as sp
+
+    vol = mesh.tet_volumes_m3()
+    rows = np.repeat(mesh.tet_part, 4)
+    w = np.repeat(vol / 4.0, 4)
+    M = sp.csr_matrix((w, (rows, mesh.tets.ravel())), shape=(len(mesh.part_names), mesh.n_nodes))
+    part_vol = np.bincount(mesh.tet_part, vol, len(mesh.part_names))
+    return sp.diags(1.0 / part_vol) @ M

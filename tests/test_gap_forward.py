@@ -1,0 +1,211 @@
+"""The diagnosis's forward model: the project's own stages, effects against independent paths.
+
+Each effect is checked against another way to the same physics: the spec field it stands for
+through the public stages, a direct solve, or a closed form.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import beam
+from ballscrew import spec as spec_mod
+from ballscrew.errors import InputError
+from ballscrew.gap import effects as fx
+from ballscrew.gap.forward import ForwardModel
+from ballscrew.gap.synth import default_tests, design_campaign
+from ballscrew.gap.thermal import operator_grid
+from ballscrew.physics.friction import SOURCE_NAMES, heat_sources_W
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return spec_mod.load(ROOT / "examples" / "reference_bench.toml")
+
+
+@pytest.fixture(scope="module")
+def camp(bench):
+    return design_campaign(bench, tests=default_tests(bench)[:2])  # static and one speed
+
+
+@pytest.fixture(scope="module")
+def m1(bench, camp):
+    return ForwardModel(bench, camp, "1d")
+
+
+@pytest.fixture(scope="module")
+def coarse_mesh(bench):
+    from fem3d.mesh import mesh_spec
+
+    return mesh_spec(bench, size_mm=16.0, nut_size_mm=7.0)
+
+
+@pytest.fixture(scope="module")
+def m3(bench, camp, coarse_mesh):
+    return ForwardModel(bench, camp, "3d", mesh=coarse_mesh)
+
+
+def _test(camp, i=1):
+    return camp.tests[i]
+
+
+def test_no_heat_means_ambient_everywhere(m1, m3, camp):
+    static = _test(camp, 0)
+    eff = fx.effect_inputs(None)
+    for m in (m1, m3):
+        temps = m.temperatures(static, eff)
+        np.testing.assert_allclose(temps.sensors, static.ambient_C, atol=1e-10)
+        assert all(np.allclose(T, static.ambient_C, atol=1e-10) for T in temps.beam.values())
+
+
+def test_the_structural_stage_is_beam_solve(bench, m1, camp):
+    """With no heat the forward model's reading equals beam.solve of the test's spec, elastic and
+    with rigid bodies, to 1e-9 um: the diagnosis has no twin of the beam model."""
+    static = _test(camp, 0)
+    eff = fx.effect_inputs(None)
+    F = camp.displacement.force_N[camp.displacement.test_id == static.id]
+    for bodies in ("elastic", "rigid"):
+        s = bench.with_value("beam.bodies", bodies)
+        m = ForwardModel(s, camp, "1d")
+        u, _ = m.structural(static, eff, m.temperatures(static, eff), F)
+        s_t = m._specs[static.id].replace(loads=dataclasses.replace(s.loads, force_N=tuple(F)))
+        ref = beam.solve(s_t, None)
+        assert np.max(np.abs(u - ref.displacement_um)) < 1e-9, bodies
+
+
+def test_sensor_position_equals_moving_the_fixture_in_the_spec(bench, m1, camp):
+    """sensor_position (+42 mm, onto the centre of nut 1's ball zone, a station of both layouts) by
+    interpolating the solved screw, against the spec's screw_x_mm moved there through beam.solve's
+    own reading: the same beam nodes, so equal to the Newton tolerance."""
+    t = _test(camp)
+    F = camp.displacement.force_N[camp.displacement.test_id == t.id]
+    eff = fx.effect_inputs({"sensor_position": {"dx_mm": 42.0}})
+    temps = m1.temperatures(t, eff)
+    u, _ = m1.structural(t, eff, temps, F)
+    moved = bench.with_value("sensors.displacement.screw_x_mm", 470.0)
+    m = ForwardModel(moved, camp, "1d")
+    u2, _ = m.structural(t, fx.effect_inputs(None), m.temperatures(t, fx.effect_inputs(None)), F)
+    assert beam.layout(moved).nodes_x_m["screw"].size == beam.layout(bench).nodes_x_m["screw"].size
+    assert np.max(np.abs(u - u2)) < 1e-9
+
+
+def test_fixture_growth_and_offset_shift_the_reading_by_closed_forms(m1, camp, bench):
+    """fixture_growth: -alpha L (T_table - T_ref); sensor_offset: + offset, at every load step."""
+    t = _test(camp)
+    F = camp.displacement.force_N[camp.displacement.test_id == t.id]
+    base = fx.effect_inputs(None)
+    temps = m1.temperatures(t, base)
+    u0, _ = m1.structural(t, base, temps, F)
+    u1, _ = m1.structural(t, fx.effect_inputs({"fixture_growth": {"length_mm": 150.0}}), temps, F)
+    alpha = bench.material_of("screw").thermal_expansion_per_K
+    dT = temps.part_mean["table"] - bench.operation.ref_temperature_C
+    assert dT > 1.0
+    np.testing.assert_allclose(u1 - u0, -alpha * 0.150 * dT * 1e6, atol=1e-12)
+    u2, _ = m1.structural(t, fx.effect_inputs({"sensor_offset": {"offset_um": 0.7}}), temps, F)
+    np.testing.assert_allclose(u2 - u0, 0.7, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "effects, field, value, rtol",
+    [
+        ({"table_contact": {"factor": 0.25}}, "thermal.nut_table_conductance_W_per_m2K", 750.0, 1e-9),
+        ({"contact_conductance": {"factor": 2.0}}, "thermal.nut_screw_conductance_W_per_m2K", 600.0, 1e-9),
+        ({"heat_distribution": {"zone_share": 1.0}}, "operation.screw_heat_zone_share", 1.0, 0.1),
+        ({"heat_partition": {"nut_share": 0.3}}, "operation.heat_partition_nut", 0.3, 0.1),
+    ],
+)
+def test_thermal_effects_equal_their_spec_fields(bench, camp, m1, effects, field, value, rtol):
+    """An effect in the forward model equals the spec with the physical field changed (1D).  The
+    operator factors solve their own state, so they agree to round-off; the source effects keep h
+    frozen at the nominal state, so they agree to the secant's first-order error (6 % of the
+    change for all the screw heat under the ball zones), and to 1e-6 K once the model is made
+    exact at the state (:meth:`ForwardModel.linearised`)."""
+    t = _test(camp)
+    a = m1.temperatures(t, fx.effect_inputs(effects))
+    m = ForwardModel(bench.with_value(field, value), camp, "1d")
+    b = m.temperatures(t, fx.effect_inputs(None))
+    base = m1.temperatures(t, fx.effect_inputs(None))
+    change = max(np.max(np.abs(a.beam[c] - base.beam[c])) for c in a.beam)
+    assert change > 0.02  # not nil
+    assert max(np.max(np.abs(a.beam[c] - b.beam[c])) for c in a.beam) <= rtol * change
+    with m1.linearised(effects):
+        e = m1.temperatures(t, fx.effect_inputs(effects))
+    assert max(np.max(np.abs(e.beam[c] - b.beam[c])) for c in e.beam) < 1e-6
+
+
+def test_3d_superposition_matches_a_direct_solve(bench, camp, m3, coarse_mesh):
+    """The reduced unit responses superposed for 3 W of table heat against a full 3D solve of that
+    problem (h iterated, not frozen) read through the same rows: within 3 % of the rise."""
+    from fem3d.problem import problem_from_spec
+    from fem3d.thermal import solve
+
+    t = _test(camp)
+    eff = fx.effect_inputs({"table_heat": {"power_W": 3.0}})
+    sup = m3.temperatures(t, eff)
+    s_t = m3._specs[t.id]
+    res = solve(coarse_mesh, problem_from_spec(s_t, coarse_mesh, sources_W=heat_sources_W(s_t, table_heat_W=3.0)))
+    assert res.converged
+    direct = m3.thermal_model._rows @ res.T_C
+    rows = np.flatnonzero(camp.temperatures.test_id == t.id)
+    np.testing.assert_allclose(sup.sensors - t.ambient_C, direct[m3.thermal_model._sensor_row[rows]] - t.ambient_C,
+                               rtol=0.03, atol=0.05)  # fmt: skip
+
+
+def test_3d_point_sensors_read_the_field_not_the_mean(bench, camp, m3):
+    """The table sensors read surface points: top and bottom differ, and both differ from the
+    table's section mean at their x."""
+    t = _test(camp)
+    temps = m3.temperatures(t, fx.effect_inputs({"table_heat": {"power_W": 5.0}}))
+    tt = camp.temperatures
+    rows = list(np.flatnonzero(tt.test_id == t.id))
+    by = {str(tt.sensor[i]): temps.sensors[k] for k, i in enumerate(rows)}
+    x, T = temps.profiles["table"]
+    mean = float(np.interp(0.470, x, T))
+    assert abs(by["table_top"] - by["table_bottom"]) > 0.01
+    assert abs(by["table_top"] - mean) > 0.01
+
+
+@pytest.mark.parametrize("eid", fx.THERMAL_OPERATOR_EFFECTS)
+def test_operator_grid_spans_the_bounds_through_one(eid):
+    p = fx.get(eid).params[0]
+    g = operator_grid(eid)
+    assert g[0] == pytest.approx(p.lower) and g[-1] == pytest.approx(p.upper)
+    assert np.count_nonzero(g == 1.0) == 1
+    for side in (g[g <= 1.0], g[g >= 1.0]):
+        r = side[1:] / side[:-1]
+        np.testing.assert_allclose(r, r[0], rtol=1e-12)
+    with pytest.raises(InputError, match="table_heat"):
+        operator_grid("table_heat")
+
+
+@pytest.mark.parametrize("eid, factor", [("contact_conductance", 0.7), ("convection", 1.7), ("table_contact", 0.3)])
+def test_interpolated_responses_match_direct_solves_off_grid(m3, camp, eid, factor):
+    """The spline over the operator grid against a direct solve at a factor between grid points:
+    far below the measurement noise (0.05 K)."""
+    t = _test(camp)
+    op = [1.0, 1.0, 1.0]
+    op[fx.THERMAL_OPERATOR_EFFECTS.index(eid)] = factor
+    interp = m3.thermal_model.responses(t.id, tuple(op))
+    direct = m3.thermal_model._solve_operator(t.id, tuple(op))
+    assert np.max(np.abs(interp[0] - direct[0])) < 5e-3  # the state's own rise [K]
+    dP = np.zeros(interp.shape[0] - 1)
+    dP[SOURCE_NAMES.index("table_heat")] = 5.0  # 5 W of table heat on top of it
+    assert np.max(np.abs(dP @ (interp[1:] - direct[1:]))) < 5e-3
+
+
+def test_beam_solves_are_reused_for_unchanged_temperatures(m1, camp):
+    t = _test(camp)
+    F = camp.displacement.force_N[camp.displacement.test_id == t.id]
+    eff = fx.effect_inputs(None)
+    temps = m1.temperatures(t, eff)
+    m1.structural(t, eff, temps, F)
+    n = len(m1._beam_cache)
+    for e in ({"sensor_offset": {"offset_um": 1.0}}, {"sensor_position": {"dx_mm": 5.0}}):
+        m1.structural(t, fx.effect_inputs(e), temps, F)
+    assert len(m1._beam_cache) == n
