@@ -81,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # scikit-fem logs every basis and assembly at INFO; -v is about the project's stages
+    logging.getLogger("skfem").setLevel(logging.WARNING)
     try:
         return int(args.func(args) or 0)
     except (InputError, FileNotFoundError) as exc:

@@ -1,64 +1,81 @@
 """Thermal contact conductance between two faces whose meshes match node for node.
 
 A conductance h_c [W/(m2 K)] acts per unit area of the outer face of the pair (DESIGN 3.3): the
-flux leaving the outer face is q = h_c (T_outer - T_inner), and the same heat enters the inner face.
-With the inner face's nodes the image of the outer face's nodes (``Interface``), both sides of the
-weak form use the outer face's P1 mass matrix M (Incropera, *Fundamentals of Heat and Mass
-Transfer*, sec. 3.1.4, contact resistance R''_tc = 1 / h_c):
+flux leaving the outer face is q = h_c (T_outer - T_inner), and the same heat enters the inner face
+(Incropera, *Fundamentals of Heat and Mass Transfer*, sec. 3.1.4, contact resistance
+R''_tc = 1 / h_c).  With M the outer face's P1 mass matrix (scikit-fem, :class:`~fem3d.assembly.FaceFE`)
+and J = I - P the jump operator, (P theta)_o = theta of the inner partner of outer node o (zero on
+every other node), the weak form of int_outer h_c (T_o - T_i)(v_o - v_i) dA is
 
-    [ M  -M ] [T_o]
-    [-M   M ] [T_i]
+    C = h_c J^T M J  =  h_c [ M  -M P ; -P^T M  P^T M P ]   (blocks over outer and inner nodes).
 
-Its columns sum to zero, so the heat that leaves one face enters the other exactly: the coupling
-conserves energy to the precision of the linear solve.
+``C @ 1 = 0`` and ``1^T C = 0`` (J 1 = 0 on the face), so the heat that leaves one face enters the
+other exactly: the coupling conserves energy to the precision of the linear solve.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from ballscrew.errors import InputError
 
-from .forms import _TRI_MASS, triangle_areas
+from .assembly import MeshFE, mesh_fe
 from .tetmesh import Interface, TetMesh
 
 
-def inner_facets(mesh: TetMesh, interface: Interface) -> np.ndarray:
-    """Outer-face triangles mapped onto the inner face's nodes; shape (K, 3).
+@dataclass(frozen=True)
+class InterfaceFE:
+    """Assembled pieces of one interface: ``unit`` = J^T M J at h_c = 1 [m2], ``jump`` = J (N, N)."""
+
+    unit: sp.csr_matrix
+    jump: sp.csr_matrix
+    outer_integrals: sp.csr_matrix
+
+
+def jump_operator(fe: MeshFE, interface: Interface) -> sp.csr_matrix:
+    """J = I - P, P[o, partner(o)] = 1 for the interface's node pairs; shape (N, N).
 
     Raises
     ------
-    ValueError
-        if an outer-face node has no partner in the interface's node correspondence.
+    InputError
+        if a node of an outer-face triangle has no partner in the interface's node correspondence.
     """
-    outer = mesh.facets[interface.outer_role]
-    lookup = np.full(mesh.n_nodes, -1, dtype=np.int64)
-    lookup[np.asarray(interface.outer_nodes)] = np.asarray(interface.inner_nodes)
-    mapped = lookup[outer]
-    if np.any(mapped < 0):
+    outer = np.asarray(interface.outer_nodes)
+    inner = np.asarray(interface.inner_nodes)
+    paired = np.zeros(fe.n_nodes, dtype=bool)
+    paired[outer] = True
+    face_nodes = np.unique(fe.role_triangles[interface.outer_role])
+    if not np.all(paired[face_nodes]):
         raise InputError(
             f"interface {interface.outer_role!r} -> {interface.inner_role!r}: "
-            f"{int(np.sum(mapped < 0))} facet nodes have no partner; allowed: a complete node correspondence"
+            f"{int(np.sum(~paired[face_nodes]))} facet nodes have no partner; allowed: a complete node correspondence"
         )
-    return mapped
+    n = fe.n_nodes
+    P = sp.csr_matrix((np.ones(outer.shape[0]), (outer, inner)), shape=(n, n))
+    return (sp.identity(n, format="csr") - P).tocsr()
+
+
+def interface_fe(mesh: TetMesh, interface: Interface) -> InterfaceFE:
+    """The :class:`InterfaceFE` of ``interface`` on ``mesh`` (assembled once per mesh)."""
+    fe = mesh_fe(mesh)
+
+    def build() -> InterfaceFE:
+        face = fe.faces([interface.outer_role])[interface.outer_role]
+        J = jump_operator(fe, interface)
+        return InterfaceFE(unit=(J.T @ face.mass @ J).tocsr(), jump=J, outer_integrals=face.integrals)
+
+    return fe.memo(("interface", interface.outer_role, interface.inner_role), build)
 
 
 def contact_matrix(mesh: TetMesh, interface: Interface, h_c_W_per_m2K: float) -> sp.csr_matrix:
     """Conductance matrix of one interface; shape (N, N) [W/K], symmetric, columns sum to zero."""
-    outer = mesh.facets[interface.outer_role]
-    inner = inner_facets(mesh, interface)
-    m = (triangle_areas(mesh.points_m, outer) * h_c_W_per_m2K)[:, None, None] * _TRI_MASS
-    rows = np.concatenate([np.repeat(a, 3, axis=1).ravel() for a in (outer, inner, outer, inner)])
-    cols = np.concatenate([np.tile(b, (1, 3)).ravel() for b in (outer, inner, inner, outer)])
-    vals = np.concatenate([m.ravel(), m.ravel(), -m.ravel(), -m.ravel()])
-    n = mesh.n_nodes
-    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    return h_c_W_per_m2K * interface_fe(mesh, interface).unit
 
 
 def contact_heat_W(mesh: TetMesh, interface: Interface, h_c_W_per_m2K: float, T_C: np.ndarray) -> float:
     """Heat [W] through the interface from the outer to the inner face: int h_c (T_o - T_i) dA_outer."""
-    outer = mesh.facets[interface.outer_role]
-    inner = inner_facets(mesh, interface)
-    dT = (T_C[outer] - T_C[inner]).mean(axis=1)
-    return float(np.sum(triangle_areas(mesh.points_m, outer) * h_c_W_per_m2K * dT))
+    pair = interface_fe(mesh, interface)
+    return float(h_c_W_per_m2K * np.sum(pair.outer_integrals @ (pair.jump @ T_C)))

@@ -139,6 +139,8 @@ class ThermalProblem:
     contacts : contact conductances, each matched to a mesh interface by its roles.
     friction : the nut-screw friction heat, or None.
     spec : the spec, needed only when a face uses a correlation.
+    density_kg_per_m3, specific_heat_J_per_kgK : mapping part -> rho, c; only the capacity matrix
+        of the transient form needs them (:func:`fem3d.thermal.capacity_matrix`).
     max_iterations, tolerance_K : the fixed point of h(T_s) stops when the largest nodal change is
         below ``tolerance_K``.
     linear_rtol : relative residual of each preconditioned CG solve.
@@ -159,6 +161,8 @@ class ThermalProblem:
     bearing_roles: tuple[str, str] | None = None
     ambient_offset_K: float = 0.0
     spec: object | None = field(default=None, repr=False, compare=False)
+    density_kg_per_m3: Mapping[str, float] = field(default_factory=dict)
+    specific_heat_J_per_kgK: Mapping[str, float] = field(default_factory=dict)
     max_iterations: int = 30
     tolerance_K: float = 1e-6
     linear_rtol: float = 1e-9
@@ -166,6 +170,9 @@ class ThermalProblem:
     def __post_init__(self):
         for part, k in self.conductivity_W_per_mK.items():
             _check_finite(f"conductivity_W_per_mK[{part!r}]", k, ge=1e-12)
+        for name in ("density_kg_per_m3", "specific_heat_J_per_kgK"):
+            for part, v in getattr(self, name).items():
+                _check_finite(f"{name}[{part!r}]", v, ge=1e-12)
         _check_finite("ambient_C", self.ambient_C, ge=-273.15)
         _check_finite("heat_partition_nut", self.heat_partition_nut, ge=0.0, le=1.0)
         _check_finite("nut_screw_conductance_factor", self.nut_screw_conductance_factor, ge=0.0)
@@ -290,6 +297,8 @@ def problem_from_spec(spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, obje
     ThermalProblem
     """
     conductivity = {p: spec.material_of(p).thermal_conductivity_W_per_mK for p in mesh.part_names}
+    density = {p: spec.material_of(p).density_kg_per_m3 for p in mesh.part_names}
+    specific_heat = {p: spec.material_of(p).specific_heat_J_per_kgK for p in mesh.part_names}
     faces = tuple(
         _face_for_part(spec, role[: -len("_air")], role) for role in sorted(mesh.facets) if role.endswith("_air")
     )
@@ -335,6 +344,8 @@ def problem_from_spec(spec, mesh: TetMesh, ball_normal_load_N: Mapping[str, obje
         table_heat_role=_first_role(mesh, "nut1__table", "table__nut1", "nut1_air"),
         bearing_roles=tuple(bearing_roles) if any(bearing_roles) else None,
         spec=spec,
+        density_kg_per_m3=density,
+        specific_heat_J_per_kgK=specific_heat,
         max_iterations=spec.thermal.max_iterations,
         tolerance_K=spec.thermal.tolerance_K,
     )

@@ -6,10 +6,12 @@ radiation, DESIGN 3.3) the discrete system is (reference eq. 4.10 with C dT/dt =
     (K + C + H(h)) theta = sum_s P_s f_s
 
 with K conduction, C the contact conductances, H the Robin matrices and f_s the load of source s
-per watt; the constant field is in the null space of K and C, so the ambient enters only through
-T = T_air + theta.  For h that depend on the surface temperature (free convection, radiation) the
-solver iterates h(T) to a fixed point.  With h frozen the field is linear in the source powers and
-the ambient: :func:`unit_responses` solves once per source and superposes.
+per watt, all assembled by scikit-fem once per mesh (:mod:`fem3d.assembly`) and recombined here
+with the problem's conductivities, conductances and film coefficients.  The constant field is in
+the null space of K and C, so the ambient enters only through T = T_air + theta.  For h that
+depend on the surface temperature (free convection, radiation) the solver iterates h(T) to a
+fixed point.  With h frozen the field is linear in the source powers and the ambient:
+:func:`unit_responses` solves once per source and superposes.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from __future__ import annotations
 import json
 import logging
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,7 +28,7 @@ import scipy.sparse as sp
 from ballscrew.errors import InputError, SolveError
 from ballscrew.physics import convection as conv
 
-from . import forms
+from .assembly import mesh_fe
 from .contact import contact_heat_W, contact_matrix
 from .linsolve import AMGCG, LinearSolveStats
 from .problem import ThermalProblem, ThermalProblemError
@@ -34,7 +36,15 @@ from .tetmesh import TetMesh
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ThermalProblem", "ThermalResult", "UnitResponses", "solve", "unit_responses", "write_heat_balance_json"]
+__all__ = [
+    "ThermalProblem",
+    "ThermalResult",
+    "UnitResponses",
+    "capacity_matrix",
+    "solve",
+    "unit_responses",
+    "write_heat_balance_json",
+]
 
 
 class ThermalSolveError(SolveError):
@@ -82,7 +92,8 @@ class ThermalResult:
 
 # ------------------------------------------------------------------------------ the operator
 class _Operator:
-    """The parts of the system that do not depend on h, built once per mesh and problem."""
+    """The parts of the system that do not depend on h, combined from the mesh's assembled pieces
+    (:func:`fem3d.assembly.mesh_fe`: conduction, unit-conductance contact and unit-h Robin matrices)."""
 
     def __init__(self, mesh: TetMesh, prob: ThermalProblem):
         missing = [p for p in mesh.part_names if p not in prob.conductivity_W_per_mK]
@@ -93,11 +104,25 @@ class _Operator:
                 raise ThermalProblemError(f"face role {f.role!r} not in mesh; roles: {sorted(mesh.facets)}")
         self.mesh = mesh
         self.prob = prob
-        pts = mesh.points_m
-        k_part = np.array([prob.conductivity_W_per_mK[p] for p in mesh.part_names])
-        A = forms.conduction_matrix(pts, mesh.tets, k_part[mesh.tet_part])
-        self.contacts = []
+        self.fe = mesh_fe(mesh)
+        self.sources = prob.named_sources()
+        pairs = self._contact_pairs()
+        roles = [f.role for f in prob.faces] + [s.role for s in self.sources if s.role in mesh.facets]
+        faces = self.fe.faces(roles + [iface.outer_role for iface, _ in pairs])
+        A = self.fe.conduction(tuple(float(prob.conductivity_W_per_mK[p]) for p in mesh.part_names))
+        for iface, h_c in pairs:
+            A = A + contact_matrix(mesh, iface, h_c)
+        self.contacts = pairs
+        self.K = A.tocsr()
+        self.faces = [faces[f.role] for f in prob.faces]
+        self.face_areas = [face.areas_m2 for face in self.faces]
+        self.unit_loads = {s.name: self._unit_load(s, faces) for s in self.sources}
+
+    def _contact_pairs(self) -> list:
+        """(interface, conductance) of each contact of the problem, the nut-screw factor applied."""
+        mesh, prob = self.mesh, self.prob
         by_roles = {(i.outer_role, i.inner_role): i for i in mesh.interfaces}
+        pairs = []
         for c in prob.contacts:
             iface = by_roles.get((c.outer_role, c.inner_role))
             if iface is None:
@@ -105,21 +130,16 @@ class _Operator:
                     f"contact {c.outer_role!r}/{c.inner_role!r}: no such mesh interface; interfaces: {list(by_roles)}"
                 )
             h_c = c.conductance_W_per_m2K * (prob.nut_screw_conductance_factor if c.kind == "nut_screw" else 1.0)
-            A = A + contact_matrix(mesh, iface, h_c)
-            self.contacts.append((iface, h_c))
+            pairs.append((iface, h_c))
         covered = {(c.outer_role, c.inner_role) for c in prob.contacts}
         for key in by_roles:
             if key not in covered:
                 log.warning("mesh interface %s/%s has no contact conductance: the faces are insulated", *key)
-        self.K = A.tocsr()
-        self.face_tris = [mesh.facets[f.role] for f in prob.faces]
-        self.face_areas = [forms.triangle_areas(pts, t) for t in self.face_tris]
-        self.sources = prob.named_sources()
-        self.unit_loads = {s.name: self._unit_load(s) for s in self.sources}
+        return pairs
 
-    def _unit_load(self, s) -> np.ndarray | None:
-        """Load vector of 1 W of source ``s``, or None when its role or part is absent."""
-        pts = self.mesh.points_m
+    def _unit_load(self, s, faces) -> np.ndarray | None:
+        """Load vector of 1 W of source ``s`` (uniform flux or generation), or None when its role
+        or part is absent: int q v with q = 1 W over the role's area or the part's volume."""
         if s.role is not None:
             if s.role not in self.mesh.facets:
                 if s.power_W > 0:
@@ -127,12 +147,10 @@ class _Operator:
                         f"source {s.name!r}: role {s.role!r} not in mesh; roles: {sorted(self.mesh.facets)}"
                     )
                 return None
-            tris = self.mesh.facets[s.role]
-            return forms.surface_load(pts, tris, 1.0 / forms.triangle_areas(pts, tris).sum())
-        sel = self.mesh.tet_part == self.mesh.part_index(s.part)
-        q = np.zeros(self.mesh.n_tets)
-        q[sel] = 1.0 / self.mesh.tet_volumes_m3()[sel].sum()
-        return forms.volume_load(pts, self.mesh.tets, q)
+            face = faces[s.role]
+            return face.integrals.T @ np.full(face.areas_m2.shape[0], 1.0 / face.areas_m2.sum())
+        f = self.fe.part_load(self.mesh.part_index(s.part))
+        return f / f.sum()
 
     def load(self, powers_W: Mapping[str, float]) -> np.ndarray:
         b = np.zeros(self.mesh.n_nodes)
@@ -149,40 +167,57 @@ class _Operator:
     def source_names(self) -> list[str]:
         return [n for n, f in self.unit_loads.items() if f is not None]
 
+    def capacity(self) -> sp.csr_matrix:
+        """Capacity matrix int_V rho c u v dV [J/K] (:func:`capacity_matrix`)."""
+        prob, parts = self.prob, self.mesh.part_names
+        missing = [p for p in parts if p not in prob.density_kg_per_m3 or p not in prob.specific_heat_J_per_kgK]
+        if missing:
+            raise ThermalProblemError(
+                f"density_kg_per_m3 / specific_heat_J_per_kgK: no value for parts {missing}; allowed: every mesh part"
+            )
+        rho_c = tuple(float(prob.density_kg_per_m3[p] * prob.specific_heat_J_per_kgK[p]) for p in parts)
+        return self.fe.capacity(rho_c)
+
     # ---------------------------------------------------------------- film coefficients
-    def film_coefficients(self, T_C: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """Convection and radiation h per triangle of each face at the field ``T_C`` [W/(m2 K)]."""
+    def film_coefficients(self, T_C: np.ndarray) -> tuple[list[float], list[np.ndarray]]:
+        """Convection h of each face (uniform on it) and radiation h per triangle at the field
+        ``T_C`` [W/(m2 K)]."""
         prob = self.prob
         h_conv, h_rad = [], []
-        for face, tris, area in zip(prob.faces, self.face_tris, self.face_areas):
-            T_tri = T_C[tris].mean(axis=1)
+        for face, fe, area in zip(prob.faces, self.faces, self.face_areas):
+            T_int = fe.integrals @ T_C  # int_e T dS per triangle
             if face.h_W_per_m2K is not None:
                 h = face.h_W_per_m2K
             else:
-                T_mean = float(np.sum(area * T_tri) / area.sum())
+                T_mean = float(T_int.sum() / area.sum())
                 # the correlations take the spec's ambient; shift T_s so that T_s - T_air is kept
                 h = float(conv.h_for_role(prob.spec, face.group, face.diameter_m, T_mean - prob.ambient_offset_K))
-            h_conv.append(np.full(tris.shape[0], prob.convection_factor * h))
+            h_conv.append(prob.convection_factor * h)
             h_rad.append(
-                conv.h_radiation_W_per_m2K(face.emissivity, T_tri, prob.air_C)
+                conv.h_radiation_W_per_m2K(face.emissivity, T_int / area, prob.air_C)
                 if face.emissivity > 0
-                else np.zeros(tris.shape[0])
+                else np.zeros(area.shape[0])
             )
         return h_conv, h_rad
 
-    def robin(self, h_tot: list[np.ndarray]) -> sp.csr_matrix:
+    def robin(self, h_uniform: Sequence[float], h_per_triangle: Sequence[np.ndarray] | None = None) -> sp.csr_matrix:
+        """H = sum_r h_r M_r + sum_r R_r(h_tri): the stored unit-h Robin matrix of each face scaled by
+        a uniform h, plus the facet-wise scaled one of an h per triangle [W/K]."""
         H = sp.csr_matrix(self.K.shape)
-        for tris, h in zip(self.face_tris, h_tot):
-            H = H + forms.surface_mass_matrix(self.mesh.points_m, tris, h)
+        for i, face in enumerate(self.faces):
+            if h_uniform[i] != 0.0:
+                H = H + h_uniform[i] * face.mass
+            if h_per_triangle is not None and np.any(h_per_triangle[i] != 0.0):
+                H = H + face.robin(h_per_triangle[i])
         return H
 
 
 def _heat_balance(op: _Operator, powers: Mapping[str, float], theta: np.ndarray, h_conv, h_rad) -> dict:
-    pts = op.mesh.points_m
+    """Sources, losses int_S h theta dS per face role and contact heats of the rise ``theta``."""
     conv_W, rad_W = {}, {}
-    for face, tris, hc, hr in zip(op.prob.faces, op.face_tris, h_conv, h_rad):
-        conv_W[face.role] = conv_W.get(face.role, 0.0) + forms.surface_integral(pts, tris, theta, hc)
-        rad_W[face.role] = rad_W.get(face.role, 0.0) + forms.surface_integral(pts, tris, theta, hr)
+    for face, fe, hc, hr in zip(op.prob.faces, op.faces, h_conv, h_rad):
+        conv_W[face.role] = conv_W.get(face.role, 0.0) + fe.integral(theta, hc)
+        rad_W[face.role] = rad_W.get(face.role, 0.0) + fe.integral(theta, hr)
     losses = {r: conv_W[r] + rad_W[r] for r in conv_W}
     total_in = float(sum(powers.values()))
     total_out = float(sum(losses.values()))
@@ -208,6 +243,11 @@ def _mean_h(op: _Operator, h_tot) -> dict:
     for face, area, h in zip(op.prob.faces, op.face_areas, h_tot):
         out[face.role] = float(np.sum(area * h) / area.sum())
     return out
+
+
+def _per_triangle(h_conv, h_rad) -> list[np.ndarray]:
+    """Total film coefficient (convection + radiation) per triangle of each face."""
+    return [hc + hr for hc, hr in zip(h_conv, h_rad)]
 
 
 ANDERSON_DEPTH = 3
@@ -276,8 +316,7 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
     theta = np.zeros(mesh.n_nodes)
     for n_iter in range(1, prob.max_iterations + 1):
         t1 = time.perf_counter()
-        h_tot = [c + r for c, r in zip(h_conv, h_rad)]
-        A = (op.K + op.robin(h_tot)).tocsr()
+        A = (op.K + op.robin(h_conv, h_rad)).tocsr()
         t2 = time.perf_counter()
         t_robin += t2 - t1
         if solver is None:
@@ -303,7 +342,7 @@ def solve(mesh: TetMesh, prob: ThermalProblem) -> ThermalResult:
         )
         x = theta if x is None else _anderson(history, x, theta)
         h_conv, h_rad = op.film_coefficients(air + x)
-    h_tot = [c + r for c, r in zip(h_conv, h_rad)]
+    h_tot = _per_triangle(h_conv, h_rad)
     balance = _heat_balance(op, powers, theta, h_conv, h_rad)
     if not converged:
         log.warning("thermal fixed point not converged after %d iterations (change %.3e K)", n_iter, change)
@@ -379,7 +418,7 @@ def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | N
     op = _Operator(mesh, prob)
     if prob.h_fixed:
         h_conv, h_rad = op.film_coefficients(np.full(mesh.n_nodes, prob.air_C))
-        h_tot = [c + r for c, r in zip(h_conv, h_rad)]
+        h_uniform, h_tri = h_conv, h_rad
         ok = True
     else:
         if state is None:
@@ -388,8 +427,8 @@ def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | N
             log.warning("unit responses: the state that would freeze h did not converge; none computed")
             return UnitResponses({}, {}, prob.air_C, False, {}, mesh.n_nodes)
         ok = True
-        h_tot = [state.facet_h[f.role] for f in prob.faces]
-    A = (op.K + op.robin(h_tot)).tocsr()
+        h_uniform, h_tri = [0.0] * len(prob.faces), [state.facet_h[f.role] for f in prob.faces]
+    A = (op.K + op.robin(h_uniform, h_tri)).tocsr()
     solver = AMGCG(A)
     responses, stats = {}, {}
     for name in op.source_names:
@@ -397,6 +436,17 @@ def unit_responses(mesh: TetMesh, prob: ThermalProblem, state: ThermalResult | N
         ok = ok and stats[name].converged
     powers = {s.name: s.power_W for s in op.sources if s.name in responses}
     return UnitResponses(responses, powers, prob.air_C, bool(ok), stats, mesh.n_nodes)
+
+
+# ------------------------------------------------------------------------------ transient
+def capacity_matrix(mesh: TetMesh, prob: ThermalProblem) -> sp.csr_matrix:
+    """Capacity (mass) matrix int_V rho c u v dV of the P1 field, shape (N, N) [J/K].
+
+    The C of reference eq. 4.10 (C dT/dt + (K + H) T = f), rho and c per part from
+    ``prob.density_kg_per_m3`` and ``prob.specific_heat_J_per_kgK``; assembled once per mesh and
+    material set (scikit-fem, exact 4-point rule).  ``C.sum()`` is the heat capacity sum rho c V.
+    """
+    return _Operator(mesh, prob).capacity()
 
 
 # ------------------------------------------------------------------------------ output

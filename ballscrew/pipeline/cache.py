@@ -17,7 +17,7 @@ from pathlib import Path
 from ballscrew.spec._fields import to_dict
 
 # bump when a stage's numerics change so stale entries are not reused
-STAGE_VERSIONS = {"mesh": 1, "thermal": 1}
+STAGE_VERSIONS = {"mesh": 1, "thermal": 2}
 
 MESH_SECTIONS = (
     "screw",
