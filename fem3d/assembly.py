@@ -59,14 +59,23 @@ class FaceFE:
     cols: np.ndarray
 
     def robin(self, h_W_per_m2K: np.ndarray) -> sp.csr_matrix:
-        """int_S h u v dS with h constant per triangle (K,): the element matrices of a unit h
-        scaled triangle by triangle [W/K]."""
-        data = (self.local * np.asarray(h_W_per_m2K, dtype=float)[None, None, :]).ravel()
-        return sp.csr_matrix((data, (self.rows, self.cols)), shape=self.mass.shape)
+        """int_S h u v dS with h constant per triangle (K,) [W/K] (:func:`scaled_robin`)."""
+        return scaled_robin([self], [h_W_per_m2K])
 
     def integral(self, values: np.ndarray, weight: np.ndarray | float = 1.0) -> float:
-        """int_S w u dS of a P1 nodal field ``values`` (N,), w constant per triangle."""
+        """int_S w u dS of a P1 nodal field ``values`` (N,), w constant per triangle: sum_e w_e (G u)_e,
+        exact for P1 (the heat int_S h theta dS of a film coefficient w = h)."""
         return float(np.sum(np.broadcast_to(weight, self.areas_m2.shape) * (self.integrals @ values)))
+
+
+def scaled_robin(faces: list[FaceFE], h_W_per_m2K: list[np.ndarray]) -> sp.csr_matrix:
+    """sum_r int_Sr h u v dS with h constant per triangle of each face [W/K]: the Robin term of
+    eq. 4.10 for an h that varies over a face (radiation h_r linearised per triangle, DESIGN 3.3),
+    the element matrices of a unit h scaled triangle by triangle, in one sparse conversion."""
+    data = [(f.local * np.asarray(h, dtype=float)[None, None, :]).ravel() for f, h in zip(faces, h_W_per_m2K)]
+    rows = np.concatenate([f.rows for f in faces])
+    cols = np.concatenate([f.cols for f in faces])
+    return sp.csr_matrix((np.concatenate(data), (rows, cols)), shape=faces[0].mass.shape)
 
 
 def _face_fe(local, rows, cols, G, n_nodes: int) -> FaceFE:

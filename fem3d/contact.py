@@ -26,6 +26,10 @@ from .assembly import MeshFE, mesh_fe
 from .tetmesh import Interface, TetMesh
 
 
+class InterfaceError(InputError):
+    """An interface whose node correspondence does not cover its outer face."""
+
+
 @dataclass(frozen=True)
 class InterfaceFE:
     """Assembled pieces of one interface: ``unit`` = J^T M J at h_c = 1 [m2], ``jump`` = J (N, N)."""
@@ -40,7 +44,7 @@ def jump_operator(fe: MeshFE, interface: Interface) -> sp.csr_matrix:
 
     Raises
     ------
-    InputError
+    InterfaceError
         if a node of an outer-face triangle has no partner in the interface's node correspondence.
     """
     outer = np.asarray(interface.outer_nodes)
@@ -49,7 +53,7 @@ def jump_operator(fe: MeshFE, interface: Interface) -> sp.csr_matrix:
     paired[outer] = True
     face_nodes = np.unique(fe.role_triangles[interface.outer_role])
     if not np.all(paired[face_nodes]):
-        raise InputError(
+        raise InterfaceError(
             f"interface {interface.outer_role!r} -> {interface.inner_role!r}: "
             f"{int(np.sum(~paired[face_nodes]))} facet nodes have no partner; allowed: a complete node correspondence"
         )

@@ -61,7 +61,8 @@ def mass(u, v, w):
 
 @skfem.BilinearForm
 def unit_mass(u, v, _):
-    """int u v: the mass of a unit coefficient."""
+    """int u v: the mass of a unit coefficient; on a triangle of area A exactly A (1 + delta_ij) / 12
+    (Zienkiewicz, Taylor & Nithiarasu vol. 1, ch. 7), scaled by h it is the Robin term of eq. 4.10."""
     return u * v
 
 

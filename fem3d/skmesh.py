@@ -27,6 +27,10 @@ from .tetmesh import TetMesh
 MAX_KEYED_NODES = 2_097_151  # floor((2**63 - 1) ** (1/3))
 
 
+class SkfemMeshError(InputError):
+    """A mesh that scikit-fem cannot take as it is (a node in no tetrahedron, too many nodes)."""
+
+
 class FacetLookupError(InputError):
     """A boundary triangle of a role is no face of any tetrahedron of the mesh."""
 
@@ -104,15 +108,15 @@ def to_skfem(mesh: TetMesh) -> tuple[skfem.MeshTet, FacetTable]:
 
     Raises
     ------
-    InputError
+    SkfemMeshError
         if a node is in no tetrahedron (scikit-fem numbers its degrees of freedom up to the
         largest node index of the tetrahedra), or the mesh has more than ``MAX_KEYED_NODES`` nodes.
     """
     if mesh.n_nodes > MAX_KEYED_NODES:
-        raise InputError(f"mesh: {mesh.n_nodes} nodes; allowed: at most {MAX_KEYED_NODES}")
+        raise SkfemMeshError(f"mesh: {mesh.n_nodes} nodes; allowed: at most {MAX_KEYED_NODES}")
     used = np.bincount(mesh.tets.ravel(), minlength=mesh.n_nodes)
     if used.shape[0] != mesh.n_nodes or not np.all(used):
-        raise InputError(
+        raise SkfemMeshError(
             f"mesh: {int(np.sum(used[: mesh.n_nodes] == 0))} of {mesh.n_nodes} nodes are in no tetrahedron "
             f"(largest index {int(mesh.tets.max())}); allowed: every node in a tetrahedron"
         )

@@ -28,7 +28,7 @@ import scipy.sparse as sp
 from ballscrew.errors import InputError, SolveError
 from ballscrew.physics import convection as conv
 
-from .assembly import mesh_fe
+from .assembly import mesh_fe, scaled_robin
 from .contact import contact_heat_W, contact_matrix
 from .linsolve import AMGCG, LinearSolveStats
 from .problem import ThermalProblem, ThermalProblemError
@@ -201,15 +201,22 @@ class _Operator:
         return h_conv, h_rad
 
     def robin(self, h_uniform: Sequence[float], h_per_triangle: Sequence[np.ndarray] | None = None) -> sp.csr_matrix:
-        """H = sum_r h_r M_r + sum_r R_r(h_tri): the stored unit-h Robin matrix of each face scaled by
-        a uniform h, plus the facet-wise scaled one of an h per triangle [W/K]."""
+        """H = sum_r h_r M_r + facet-wise scaled Robin matrices [W/K] (eq. 4.10, convection term).
+
+        A face with a uniform h only takes its stored unit-h matrix M_r times h_r; a face with an h
+        per triangle as well (radiation) scales its element matrices by h_r + h_tri triangle by
+        triangle (:func:`fem3d.assembly.scaled_robin`, all such faces in one conversion).
+        """
         H = sp.csr_matrix(self.K.shape)
+        varying, h_varying = [], []
         for i, face in enumerate(self.faces):
-            if h_uniform[i] != 0.0:
+            tri = None if h_per_triangle is None else np.asarray(h_per_triangle[i], dtype=float)
+            if tri is not None and np.any(tri != 0.0):
+                varying.append(face)
+                h_varying.append(h_uniform[i] + tri)
+            elif h_uniform[i] != 0.0:
                 H = H + h_uniform[i] * face.mass
-            if h_per_triangle is not None and np.any(h_per_triangle[i] != 0.0):
-                H = H + face.robin(h_per_triangle[i])
-        return H
+        return H + scaled_robin(varying, h_varying) if varying else H
 
 
 def _heat_balance(op: _Operator, powers: Mapping[str, float], theta: np.ndarray, h_conv, h_rad) -> dict:
