@@ -7,7 +7,8 @@ NGSolve is installed (benchmark-only extra ``bench``), the same linear problem i
 solved in NGSolve on the same mesh and the time ratio is printed.
 
 The frozen-h solves, ours and NGSolve's, each run in a fresh interpreter on the same saved mesh;
-ours is cold (the scikit-fem mesh, its facet table and every matrix built anew).  The memory of
+ours is cold (the scikit-fem mesh, its facet table and every matrix built anew).  Each is run
+``--repeat`` times (default 3 on the default mesh, 1 on the fine one) and the fastest run counts.  The memory of
 each is the rise of the peak resident set over the resident set before it (the peak is reset
 through /proc/self/clear_refs, Linux), NGSolve's mesh construction included.
 
@@ -155,7 +156,16 @@ def child_main(which: str, folder: Path) -> int:
     return 0
 
 
-def run(spec, label, size_mm=None, nut_size_mm=None):
+def best_of(which: str, folder: Path, repeat: int) -> dict:
+    """The fastest (assembly + solve) of ``repeat`` fresh-process runs, with the largest peak rise
+    of them: on a shared machine the minimum is the run least slowed by other processes."""
+    runs = [in_child(which, folder) for _ in range(max(1, repeat))]
+    best = min(runs, key=lambda r: r["assembly"] + r["solve"])
+    rises = [r["rise_GB"] for r in runs if r["rise_GB"] is not None]
+    return {**best, "rise_GB": max(rises) if rises else None, "runs": len(runs)}
+
+
+def run(spec, label, size_mm=None, nut_size_mm=None, repeat=1):
     t0 = time.perf_counter()
     mesh = mesh_spec(spec, size_mm=size_mm, nut_size_mm=nut_size_mm)
     t_mesh = time.perf_counter() - t0
@@ -179,22 +189,23 @@ def run(spec, label, size_mm=None, nut_size_mm=None):
         folder = Path(tmp)
         save_npz(mesh, folder / "mesh.npz")
         np.savez(folder / "facet_h.npz", **res.facet_h)
-        ours = in_child("ours", folder)
+        ours = best_of("ours", folder, repeat)
         print(
-            f"   one linear solve, h frozen (fresh process): assembly {ours['assembly']:.2f} s, "
-            f"solve {ours['solve']:.2f} s ({ours['cg']} CG iterations, residual {ours['residual']:.1e}), "
-            f"peak rise {_GB(ours['rise_GB'])}"
+            f"   one linear solve, h frozen (fresh process, best of {ours['runs']}): "
+            f"assembly {ours['assembly']:.2f} s, solve {ours['solve']:.2f} s "
+            f"({ours['cg']} CG iterations, residual {ours['residual']:.1e}), peak rise {_GB(ours['rise_GB'])}"
         )
         try:
             import ngsolve  # noqa: F401
         except ImportError:
             print("   NGSolve: not installed (benchmark extra 'bench'); comparison skipped")
             return mesh
-        ng = in_child("ngsolve", folder)
+        ng = best_of("ngsolve", folder, repeat)
     ratio = (ours["assembly"] + ours["solve"]) / (ng["assembly"] + ng["solve"])
     mem = ours["rise_GB"] / ng["rise_GB"] if ours["rise_GB"] and ng["rise_GB"] else None
     print(
-        f"   NGSolve (fresh process): assembly {ng['assembly']:.2f} s, solve {ng['solve']:.2f} s, "
+        f"   NGSolve (fresh process, best of {ng['runs']}): "
+        f"assembly {ng['assembly']:.2f} s, solve {ng['solve']:.2f} s, "
         f"peak rise {_GB(ng['rise_GB'])} (its mesh included)"
     )
     print(
@@ -213,19 +224,22 @@ def main(argv=None):
     ap.add_argument("--fine-size-mm", type=float, default=3.5)
     ap.add_argument("--fine-nut-size-mm", type=float, default=1.4)
     ap.add_argument("--skip-fine", action="store_true")
+    ap.add_argument("--repeat", type=int, default=3, help="fresh-process runs per solver on the default mesh")
+    ap.add_argument("--fine-repeat", type=int, default=1, help="the same on the fine mesh")
     ap.add_argument("--child", choices=("ours", "ngsolve"), help=argparse.SUPPRESS)
     ap.add_argument("--folder", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         return child_main(args.child, args.folder)
     spec = specmod.load(ROOT / "examples" / "reference_bench.toml")
-    run(spec, f"default mesh (size {spec.mesh.size_mm} mm, nut {spec.mesh.nut_size_mm} mm)")
+    run(spec, f"default mesh (size {spec.mesh.size_mm} mm, nut {spec.mesh.nut_size_mm} mm)", repeat=args.repeat)
     if not args.skip_fine:
         run(
             spec,
             f"fine mesh (size {args.fine_size_mm} mm, nut {args.fine_nut_size_mm} mm)",
             args.fine_size_mm,
             args.fine_nut_size_mm,
+            repeat=args.fine_repeat,
         )
     return 0
 
