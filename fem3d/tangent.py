@@ -20,23 +20,23 @@ import numpy as np
 
 from ballscrew.physics import convection as conv
 
-from . import forms
+from .assembly import scaled_robin
 from .linsolve import make_solver
 
 DT_FD_K = 0.05  # step of the central difference of a correlation's h(T)
 
 
 def _face_terms(op, T_C: np.ndarray):
-    """Per face: (triangles, h per triangle for the sparse part, dh/dT_mean or 0, area)."""
+    """Per face: (its assembled pieces, h per triangle of the sparse part, dh/dT_mean or 0)."""
     prob = op.prob
     out = []
-    for face, tris, area in zip(prob.faces, op.face_tris, op.face_areas):
-        T_tri = T_C[tris].mean(axis=1)
+    for face, fe in zip(prob.faces, op.faces):
+        T_tri = (fe.integrals @ T_C) / fe.areas_m2  # mean of the P1 field on each triangle
         h_rad = conv.h_radiation_tangent_W_per_m2K(face.emissivity, T_tri) if face.emissivity > 0 else 0.0
         if face.h_W_per_m2K is not None:
             h, dh = face.h_W_per_m2K, 0.0
         else:
-            T_mean = float(np.sum(area * T_tri) / area.sum()) - prob.ambient_offset_K
+            T_mean = float(np.sum(fe.areas_m2 * T_tri) / fe.areas_m2.sum()) - prob.ambient_offset_K
 
             def h_at(T, face=face):
                 return float(conv.h_for_role(prob.spec, face.group, face.diameter_m, T))
@@ -44,7 +44,7 @@ def _face_terms(op, T_C: np.ndarray):
             h = h_at(T_mean)
             dh = (h_at(T_mean + DT_FD_K) - h_at(T_mean - DT_FD_K)) / (2.0 * DT_FD_K)
         f = prob.convection_factor
-        out.append((tris, f * h + h_rad * np.ones(tris.shape[0]), f * dh, float(area.sum())))
+        out.append((fe, f * h + h_rad * np.ones(fe.areas_m2.shape[0]), f * dh))
     return out
 
 
@@ -52,23 +52,18 @@ def tangent_responses(op, T_C: np.ndarray, rtol: float):
     """Responses per watt of every source of ``op`` for the tangent at the field ``T_C``.
 
     Returns (responses {name: (N,)}, stats {name: LinearSolveStats}, converged)."""
-    pts = op.mesh.points_m
     theta = T_C - op.prob.air_C
     terms = _face_terms(op, T_C)
-    A = op.K.copy()
+    A = (op.K + scaled_robin([fe for fe, _, _ in terms], [h for _, h, _ in terms])).tocsr()
     U, V = [], []
-    for tris, h, dh, area in terms:
-        A = A + forms.surface_mass_matrix(pts, tris, h)
+    for fe, _, dh in terms:
         if dh != 0.0:
-            M = forms.surface_mass_matrix(pts, tris, 1.0)
-            U.append(dh / area * (M @ theta))
-            V.append(np.asarray(M.sum(axis=1)).ravel())
-    A = A.tocsr()
+            U.append(dh / fe.areas_m2.sum() * (fe.mass @ theta))
+            V.append(np.asarray(fe.mass.sum(axis=1)).ravel())
     solver = make_solver(A)
     names = op.source_names
-    cols = [op.unit_loads[n] for n in names] + U
     sol, stats = [], []
-    for b in cols:
+    for b in [op.unit_loads[n] for n in names] + U:
         x, st = solver.solve(A, b, rtol=rtol)
         sol.append(x)
         stats.append(st)

@@ -257,3 +257,25 @@ def test_unit_responses_at_converged_state_reproduce_it(bench, mesh, result):
     rise = result.T_C - bench.operation.ambient_C
     assert np.max(np.abs(ur.field() - result.T_C)) < 1e-8 * np.max(rise)
     assert np.array_equal(mesh.points_m, points)  # inputs stay unchanged
+
+
+def test_tangent_responses_are_the_derivative_of_the_nonlinear_solve(bench, mesh, result):
+    """The tangent unit responses (fem3d.tangent) against a central difference of two nonlinear
+    solves with +-0.25 W of table heat: within 1 % of the response, where the frozen-h (secant)
+    responses are 10 % off (a warmer surface loses more heat by free convection and radiation)."""
+    base = sources.heat_sources_W(bench)
+    prob = problem_from_spec(bench, mesh)
+    tan = unit_responses(mesh, prob, state=result, tangent=True)
+    sec = unit_responses(mesh, prob, state=result)
+    fields = []
+    for P_table in (0.0, 0.5):  # around 0.25 W, so both sides are physical powers
+        P = dict(base, table_heat=P_table)
+        fields.append(solve(mesh, problem_from_spec(bench, mesh, sources_W=P)).T_C)
+    P0 = dict(base, table_heat=0.25)
+    around = unit_responses(mesh, problem_from_spec(bench, mesh, sources_W=P0), tangent=True)
+    fd = (fields[1] - fields[0]) / 0.5
+    scale = np.max(np.abs(fd))
+    assert np.max(np.abs(around.responses_K_per_W["table_heat"] - fd)) < 0.01 * scale
+    assert np.max(np.abs(sec.responses_K_per_W["table_heat"] - fd)) > 0.05 * scale
+    # about its own state the tangent model reproduces the state exactly
+    np.testing.assert_allclose(tan.field(), result.T_C, atol=1e-9)
