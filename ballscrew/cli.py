@@ -39,6 +39,12 @@ def _cmd_cad(args) -> int:
     return 0
 
 
+def _version() -> str:
+    from ballscrew import __version__
+
+    return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="ballscrew",
@@ -46,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--verbose", "-v", action="store_true", help="show solver logs")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     c = sub.add_parser(

@@ -96,3 +96,27 @@ def test_cad_command_writes_step_and_lists_volumes(tmp_path, capsys):
     import math
 
     assert rows["nut2"] == pytest.approx(math.pi / 4 * (63.0**2 - 40.6**2) * 68.0, rel=1e-6)
+
+
+def test_version_flag(capsys):
+    import ballscrew
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"ballscrew {ballscrew.__version__}"
+
+
+def test_progress_lines_without_a_terminal():
+    import io
+
+    from ballscrew.pipeline.run_cmd import _progress_printer
+
+    buf = io.StringIO()  # not a TTY
+    show = _progress_printer(buf)
+    show("mesh", "start", 0.0)
+    show("mesh", "done", 1.25)
+    show("thermal", "start", 0.0)
+    show("thermal", "done", 2.5)
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 2 and lines[0].split() == ["mesh", "1.25", "s"] and "\r" not in buf.getvalue()

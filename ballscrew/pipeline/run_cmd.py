@@ -3,24 +3,24 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 
 def _progress_printer(stream=None):
-    """Stage lines on a terminal; silent in CI and when stderr is not a terminal."""
+    """One line per finished stage on stderr (the stage, its time); on a terminal the line shows
+    the running stage first and is completed in place."""
     stream = sys.stderr if stream is None else stream
-    if os.environ.get("CI") or not stream.isatty():
-        return None
+    tty = bool(getattr(stream, "isatty", lambda: False)())
 
     def show(stage, status, seconds):
         if status == "start":
-            stream.write(f"  {stage:<8} ...")
-            stream.flush()
-        else:
-            stream.write(f"\r  {stage:<8} {seconds:7.2f} s\n")
-            stream.flush()
+            if tty:
+                stream.write(f"  {stage:<12} ...")
+                stream.flush()
+            return
+        stream.write(f"{chr(13) if tty else ''}  {stage:<12} {seconds:7.2f} s\n")
+        stream.flush()
 
     return show
 
