@@ -5,8 +5,13 @@ preload found as the reference state with no load; thermal strains from the redu
 external load steps on nut 1.  Knows nothing of gmsh or cadquery: it takes the spec and arrays.
 """
 
-from . import hertz, network1d, thermal1d
-from .csv_io import write_ball_loads_csv, write_load_displacement_csv, write_stiffness_csv
+from . import compliance, growth, hertz, network1d, thermal1d
+from .csv_io import (
+    write_ball_loads_csv,
+    write_load_displacement_csv,
+    write_stiffness_breakdown_csv,
+    write_stiffness_csv,
+)
 from .errors import BeamInputError
 from .layout import BeamLayout, layout
 from .result import BeamResult
@@ -14,6 +19,9 @@ from .solve import solve
 
 __all__ = [
     "hertz",
+    "compliance",
+    "growth",
+    "write_stiffness_breakdown_csv",
     "thermal1d",
     "network1d",
     "write_load_displacement_csv",

@@ -41,6 +41,11 @@ class BeamResult:
     preload_N : dict nut -> {"before": N, "after": N}, axial ball force of each nut at zero
         external load before and after the thermal load
     spacer_force_N : ndarray (n_steps,), compressive force in the spacer [N] (NaN without one)
+    element_force_N : dict component -> ndarray (n_steps, n_i - 1), axial force of each bar
+        element (tension positive; zeros for rigid bodies) [N]
+    compliance_um_per_kN : dict part -> ndarray (n_steps,), the tangent compliance at nut 1's
+        load point relative to the fixed bearing's housing, split by energy into
+        :data:`beam.compliance.PARTS`, and ``"total"`` (their sum) [um/kN]
     misfit_um : float, preload misfit (spacer oversize) found for the reference state [um]
     thermal : bool, a temperature field was applied
     bodies : str, "elastic" or "rigid"
@@ -65,6 +70,8 @@ class BeamResult:
     node_displacement_um: dict = field(default_factory=dict)
     preload_N: dict = field(default_factory=dict)
     spacer_force_N: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    element_force_N: dict = field(default_factory=dict)
+    compliance_um_per_kN: dict = field(default_factory=dict)
     misfit_um: float = float("nan")
     thermal: bool = False
     bodies: str = "elastic"

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import hertz
+from .compliance import PARTS, energy_split_m_per_N
 from .errors import BeamInputError
 from .layout import NUTS, BeamLayout
 from .layout import layout as make_layout
@@ -236,7 +237,8 @@ def solve(
     d_ref = sensor(u_ref)
     forces = np.asarray(spec.loads.force_N, dtype=float)
     F_prev = 0.0
-    rec = {"iters": [], "disp": [], "tan": [], "Q": [], "Qax": [], "u": [], "spacer": []}
+    rec = {"iters": [], "disp": [], "tan": [], "Q": [], "Qax": [], "u": [], "spacer": [], "ef": [], "split": []}
+    load_node = system.node_index("nut1", lay.load_x_m)
     sp_elems = system.elem_component == "spacer"
     for k, F in enumerate(forces):
         q, out, iters, failed = _march(
@@ -274,6 +276,10 @@ def solve(
         rec["u"].append(u - u_ref)
         ef = system.element_force_N(u, dT)
         rec["spacer"].append(float(-ef[sp_elems].mean()) if sp_elems.any() and not system.rigid else float("nan"))
+        rec["ef"].append(ef if not system.rigid else np.zeros_like(ef))
+        split = energy_split_m_per_N(system, st.weight, v)
+        split["total"] = float(v[load_node])  # e^T K_t^-1 e, the parts' sum by Clapeyron
+        rec["split"].append(split)
 
     disp = np.asarray(rec["disp"])
     secant = np.full(len(forces), np.nan)
@@ -305,6 +311,10 @@ def solve(
         },
         preload_N=preload,
         spacer_force_N=np.asarray(rec["spacer"]),
+        element_force_N={
+            c: np.asarray(rec["ef"]).reshape(len(forces), -1)[:, system.elem_component == c] for c in comps
+        },
+        compliance_um_per_kN={p: 1e9 * np.array([row[p] for row in rec["split"]]) for p in (*PARTS, "total")},
         misfit_um=lam * 1e6,
         **base,
     )

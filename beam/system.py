@@ -200,12 +200,16 @@ class BeamSystem:
         return self.offsets[component] + i
 
     # ------------------------------------------------------------------ loads
+    def thermal_strain(self, dT_nodes_K: np.ndarray) -> np.ndarray:
+        """Free thermal strain alpha dT of every bar element, dT the mean of its two nodes (the
+        exact mean of a linear dT), shape (n_elements,)."""
+        return self.elem_alpha * 0.5 * (dT_nodes_K[self.elem_i] + dT_nodes_K[self.elem_j])
+
     def thermal_load(self, dT_nodes_K: np.ndarray) -> np.ndarray:
         """Reduced thermal equivalent forces [N] (reference eq. 4.18) from nodal dT (n_nodes,)."""
         if self.rigid:
             return np.zeros(self.n)
-        dT_e = 0.5 * (dT_nodes_K[self.elem_i] + dT_nodes_K[self.elem_j])
-        f = self.elem_EA_N * self.elem_alpha * dT_e
+        f = self.elem_EA_N * self.thermal_strain(dT_nodes_K)
         nodes = np.zeros(len(self.dof))
         np.add.at(nodes, self.elem_i, -f)
         np.add.at(nodes, self.elem_j, f)
@@ -337,7 +341,7 @@ class BeamSystem:
         """Axial force of every bar element [N] (tension positive)."""
         strain = (u_nodes[self.elem_j] - u_nodes[self.elem_i]) * self.elem_EA_L / self.elem_EA_N
         if dT_nodes_K is not None:
-            strain = strain - self.elem_alpha * 0.5 * (dT_nodes_K[self.elem_i] + dT_nodes_K[self.elem_j])
+            strain = strain - self.thermal_strain(dT_nodes_K)
         return self.elem_EA_N * strain
 
 

@@ -2,7 +2,8 @@
 
 Point data ``T_C``; cell data ``component`` (index into the mesh's part names); field data: one
 integer array per part, named after the part, holding its ``component`` index, so ParaView,
-pyvista and meshio all show which index is which part (meshio cannot read string arrays).
+pyvista and meshio all show which index is which part (meshio cannot read string arrays), and
+``length_unit_m`` = 1: the coordinates are in metres.
 """
 
 from __future__ import annotations
@@ -14,8 +15,9 @@ from ballscrew.errors import InputError
 from .tetmesh import TetMesh
 
 
-def write_temperature_vtu(path, mesh: TetMesh, T_C: np.ndarray) -> None:
-    """Write the nodal field ``T_C`` (N,) [C] on ``mesh`` as a VTU file at ``path``.
+def write_temperature_vtu(path, mesh: TetMesh, T_C: np.ndarray, field_data: dict | None = None) -> None:
+    """Write the nodal field ``T_C`` (N,) [C] on ``mesh`` as a VTU file at ``path``; ``field_data``
+    adds numeric field arrays (e.g. ``time_s`` of a transient's step).
 
     Raises
     ------
@@ -36,4 +38,7 @@ def write_temperature_vtu(path, mesh: TetMesh, T_C: np.ndarray) -> None:
     grid.cell_data["component"] = np.asarray(mesh.tet_part, dtype=np.int32)
     for index, name in enumerate(mesh.part_names):
         grid.field_data[name] = np.array([index], dtype=np.int32)
+    grid.field_data["length_unit_m"] = np.array([1.0])  # coordinates in metres
+    for name, values in (field_data or {}).items():
+        grid.field_data[name] = np.asarray(values)
     grid.save(str(path), binary=True)

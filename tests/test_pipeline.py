@@ -34,6 +34,13 @@ OUTPUTS = (
     "load_displacement.png",
     "ball_loads.png",
     "temperature_3d.png",
+    "compensation.csv",
+    "screw_growth.csv",
+    "stiffness_breakdown.csv",
+    "positioning_error.png",
+    "screw_growth.png",
+    "stiffness_breakdown.png",
+    "report.html",
 )
 
 
@@ -108,7 +115,11 @@ def test_rerun_reuses_mesh_and_field(first_run):
     t_warm = time.perf_counter() - t0
     assert again.cache_hits == {"cad": True, "mesh": True, "thermal": True}
     assert np.array_equal(again.T_C, res.T_C)
-    assert t_warm < t_cold / 3, (t_cold, t_warm)
+    # the cached stages cost a load from disk (the beam and the outputs run again either way)
+    cold = sum(res.timings_s[k] for k in ("cad", "mesh", "thermal"))
+    warm = sum(again.timings_s.get(k, 0.0) for k in ("cad", "mesh", "thermal"))
+    assert warm < cold / 10, (cold, warm)
+    assert t_warm < t_cold, (t_cold, t_warm)
 
 
 def test_changed_load_steps_skip_mesh_and_thermal(first_run):
@@ -248,3 +259,92 @@ def test_render_command_with_options(first_run, tmp_path, clip):
 def test_render_without_a_run_exits_2(tmp_path, capsys):
     assert main(["render", str(tmp_path)]) == 2
     assert "temperature.vtu" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- issue 12: outputs
+def _no_constant(name):
+    raise ValueError(f"non-standard JSON constant {name}")
+
+
+def test_every_json_output_is_strict(first_run):
+    root, _, _ = first_run
+    files = list((root / "out").glob("*.json"))
+    assert {f.name for f in files} >= {"summary.json", "heat_balance.json"}
+    for f in files:
+        json.loads(f.read_text(), parse_constant=_no_constant)
+    s = json.loads((root / "out" / "summary.json").read_text())
+    assert s["stiffness"][0]["secant_N_per_um"] is None  # NaN at the first step becomes null
+
+
+def test_strict_parser_refuses_nan():
+    with pytest.raises(ValueError, match="NaN"):
+        json.loads('{"a": NaN}', parse_constant=_no_constant)
+
+
+def test_beam_vtu_has_one_line_per_component_with_displacement_and_force(first_run):
+    import pyvista as pv
+
+    root, res, _ = first_run
+    g = pv.read(str(root / "out" / "beam.vtu"))
+    for name in ("displacement_um", "axial_force_N", "T_mean_C", "in_beam_model"):
+        assert name in g.point_data, name
+    assert "axial_force_N" in g.cell_data and g.field_data["length_unit_m"][0] == 1.0
+    comps = res.reduced.components
+    assert g.n_cells == sum(len(res.reduced.component(c).x_m) - 1 for c in comps)
+    r = res.beam["thermal"]
+    for k, c in enumerate(comps):
+        sel = g.cell_data["component"] == k
+        z = g.points[np.unique(g.cells_dict[3][sel])][:, 2]  # VTK_LINE = 3
+        assert np.ptp(z) == 0.0  # one straight line at its display height
+        if c in r.node_x_mm:
+            pts = np.unique(g.cells_dict[3][sel])
+            np.testing.assert_allclose(g.point_data["displacement_um"][pts], r.node_displacement_um[c][0], atol=1e-9)
+    # the spacer is compressed by the preload
+    k = comps.index("spacer")
+    assert np.all(g.cell_data["axial_force_N"][g.cell_data["component"] == k] < 0)
+    t = pv.read(str(root / "out" / "temperature.vtu"))
+    assert t.field_data["length_unit_m"][0] == 1.0
+
+
+def test_compensation_and_breakdown_files(first_run):
+    import csv
+
+    root, res, _ = first_run
+    rows = list(csv.DictReader(open(root / "out" / "compensation.csv")))
+    assert len(rows) == 11
+    err = np.array([float(r["error_um"]) for r in rows])
+    x = np.array([float(r["position_mm"]) for r in rows])
+    assert np.all(np.diff(x) > 0) and np.all(np.diff(err) > 0)  # the screw grows away from the fixed bearing
+    s = json.loads((root / "out" / "summary.json").read_text())
+    assert 20.0 < s["positioning"]["screw_growth_at_nut1_balls_um"] < 50.0
+    assert s["positioning"]["screw_growth_at_free_end_um"] > s["positioning"]["screw_growth_at_nut1_balls_um"]
+    rows = list(csv.DictReader(open(root / "out" / "stiffness_breakdown.csv")))
+    assert len(rows) == 2 * len(res.beam["thermal"].force_N)
+    for r in rows:
+        parts = sum(
+            float(v)
+            for k, v in r.items()
+            if k.endswith("_um_per_kN") and k not in ("total_um_per_kN", "sensor_um_per_kN")
+        )
+        assert parts == pytest.approx(float(r["total_um_per_kN"]), rel=0.01)
+
+
+def test_report_is_self_contained_and_escapes_user_strings(first_run, tmp_path):
+    import re
+    import shutil
+
+    from ballscrew.pipeline import engineer
+
+    root, res, _ = first_run
+    text = (root / "out" / "report.html").read_text()
+    assert "Thermal positioning error" in text and "Compliance by part" in text
+    assert not re.search(r"""(src|href)=["'](?!data:)""", text)  # nothing loaded from outside
+    assert text.count("data:image/svg+xml;base64,") >= 5
+    # a hostile spec name goes through escaped
+    evil = "<script>alert(1)</script>&\"'"
+    folder = tmp_path / "copy"
+    shutil.copytree(root / "out", folder)
+    bad = dataclasses.replace(res, spec=dataclasses.replace(res.spec, name=evil))
+    engineer.write_run_report(folder, bad)
+    page = (folder / "report.html").read_text()
+    assert "<script" not in page and "&lt;script&gt;alert(1)&lt;/script&gt;&amp;&quot;&#x27;" in page

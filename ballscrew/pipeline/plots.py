@@ -5,6 +5,8 @@ Each function takes plain arrays, so it can be called from a notebook on any res
 
 from __future__ import annotations
 
+import ctypes.util
+import os
 from pathlib import Path
 
 import matplotlib
@@ -40,8 +42,11 @@ def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
 
 
 def _save(fig, path):
+    """Save ``path`` (PNG) and the same figure as SVG beside it (text kept as text)."""
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
+    with plt.rc_context({"svg.fonttype": "none", "svg.hashsalt": "ballscrew"}):
+        fig.savefig(Path(path).with_suffix(".svg"), metadata={"Date": None})
     plt.close(fig)
 
 
@@ -107,12 +112,96 @@ def plot_ball_loads(path, loads: dict, force_N: float, title: str = ""):
     _save(fig, path)
 
 
+def plot_screw_growth(path, x_mm, growth_um, nut_x_mm=None, title: str = ""):
+    """The screw's free thermal growth relative to the fixed bearing along x.
+
+    nut_x_mm : optional x of nut 1's ball centroid, marked.
+    """
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    ax.plot(x_mm, growth_um, "-", lw=1.5, color=COLOURS["screw"], label="screw growth from the fixed bearing")
+    if nut_x_mm is not None:
+        ax.axvline(nut_x_mm, color=COLOURS["nut1"], lw=0.8, ls="--", label="nut 1 ball centroid")
+    _finish(fig, ax, path, "axial position x [mm]", "axial growth [µm]", title or "Thermal growth of the screw")
+
+
+def plot_positioning_error(path, position_mm, error_um, screw_growth_um, title: str = ""):
+    """The table's thermal position error over the stroke, and the screw's growth at nut 1's balls."""
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    ax.plot(position_mm, error_um, "o-", ms=3, color=COLOURS["nut1"], label="table position error")
+    ax.plot(position_mm, screw_growth_um, "s--", ms=3, color=COLOURS["screw"], label="screw growth at nut 1's balls")
+    _finish(
+        fig,
+        ax,
+        path,
+        "table position (nut 1 load point) x [mm]",
+        "thermal position error [µm]",
+        title or "Thermal positioning error over the stroke",
+    )
+
+
+def plot_compliance_breakdown(path, force_N, parts: dict, title: str = ""):
+    """Stacked compliance of the parts per load step.
+
+    parts : dict part -> compliance per step [um/kN]
+    """
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    F = np.asarray(force_N, dtype=float) * 1e-3
+    width = 0.8 * (float(np.min(np.abs(np.diff(F)))) if len(F) > 1 else 1.0)
+    bottom = np.zeros(len(F))
+    cmap = plt.get_cmap("tab10")
+    for k, (name, c) in enumerate(parts.items()):
+        c = np.asarray(c, dtype=float)
+        ax.bar(F, c, width=width, bottom=bottom, label=name, color=cmap(k % 10))
+        bottom += c
+    _finish(
+        fig,
+        ax,
+        path,
+        "external axial force on nut 1 [kN]",
+        "compliance at the table [µm/kN]",
+        title or "Axial compliance by part",
+    )
+
+
+def plot_time_series(path, t_s, series: dict, ylabel: str, title: str = "", markers=None):
+    """Curves over time (hours on the axis).
+
+    series : dict label -> values (n,); markers : optional dict label -> list of (t_s, value) points
+    """
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    t_h = np.asarray(t_s, dtype=float) / 3600.0
+    cmap = plt.get_cmap("tab10")
+    for k, (label, v) in enumerate(series.items()):
+        ax.plot(t_h, v, "-", lw=1.3, label=label, color=cmap(k % 10))
+        for tm, vm in (markers or {}).get(label, []):
+            ax.plot(tm / 3600.0, vm, "o", ms=4, color=cmap(k % 10))
+    _finish(fig, ax, path, "time [h]", ylabel, title)
+
+
+def headless_vtk_window() -> str | None:
+    """Pick VTK's off-screen window before a render when there is no display.
+
+    VTK's wheels try an X window first and log "bad X server connection" when there is none
+    before falling back; the runtime setting VTK_DEFAULT_OPENGL_WINDOW (VTK >= 9.4, "Runtime
+    settings" of the VTK documentation) selects EGL or OSMesa directly.  A value the user set, or
+    a display, is left alone.  Returns the window class chosen, or None.
+    """
+    if os.environ.get("VTK_DEFAULT_OPENGL_WINDOW") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return None
+    for lib, window in (("EGL", "vtkEGLRenderWindow"), ("OSMesa", "vtkOSOpenGLRenderWindow")):
+        if ctypes.util.find_library(lib):
+            os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = window
+            return window
+    return None
+
+
 def render_temperature(path, vtu_path, clip_normal: str | None = "y", clim=None, window_size=(1200, 700)):
     """Off-screen 3D view of ``temperature.vtu`` (point data ``T_C``), optionally clipped.
 
     clip_normal : "x" | "y" | "z" | None — half-space removed through the axis to show the inside.
     clim : (T_min_C, T_max_C) colour range, default the data range.
     """
+    headless_vtk_window()
     import pyvista as pv
 
     grid = pv.read(str(vtu_path))

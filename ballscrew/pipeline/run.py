@@ -46,6 +46,7 @@ class RunResult:
     timings_s: dict = field(default_factory=dict)
     cache_hits: dict = field(default_factory=dict)
     out: Path | None = None
+    positioning: object = None  # positioning.PositioningResult: the table's thermal error over the stroke
 
     def profile(self, component: str):
         """(x_mm, T_mean_C) along ``component``."""
@@ -324,8 +325,15 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
                 raise StageError("beam", f"thermal solve did not converge at {th.failed_step}: {th.message}")
         results["thermal"] = th
 
+    from . import engineer, positioning
+
+    with clock.stage("positioning"):
+        profiles = {c: np.asarray(reduced.component(c).x_m) * 1e3 for c in mesh.part_names}
+        profiles = {c: (x, np.asarray(reduced.component(c).T_mean_C)) for c, x in profiles.items()}
+        pos = _wrap("positioning", positioning.positioning_error, s, profiles)
     summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
-    result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits)
+    summary.update(engineer.extras(s, results, pos))
+    result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits, positioning=pos)
     if out is not None:
         with atomic_output_dir(out) as tmp:
             with clock.stage("outputs"):
@@ -343,7 +351,8 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     import beam
     from fem3d import vtk as fvtk
 
-    from . import plots
+    from . import engineer, plots
+    from .beam_vtu import write_beam_vtu
 
     s = result.spec
     shutil.copyfile(step_path, folder / "assembly.step")
@@ -353,7 +362,7 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     hb.update({k: result.thermal_info[k] for k in ("converged", "fixed_point_iterations", "linear_residual")})
     write_json(folder / "heat_balance.json", hb)
     result.reduced.to_csv(folder / "reduced_temperatures.csv")
-    result.reduced.write_vtu(folder / "beam.vtu")
+    write_beam_vtu(folder / "beam.vtu", s, result.reduced, result.beam)
     beam.write_load_displacement_csv(folder / "load_displacement.csv", result.beam)
     beam.write_stiffness_csv(folder / "stiffness.csv", result.beam)
     beam.write_ball_loads_csv(folder / "ball_loads.csv", result.beam)
@@ -378,3 +387,5 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     plots.plot_ball_loads(folder / "ball_loads.png", loads, float(F[i]), title=f"{s.name}: ball normal loads")
     if render:
         plots.render_temperature(folder / "temperature_3d.png", folder / "temperature.vtu")
+    engineer.write_files(folder, s, result.beam, result.positioning)
+    engineer.write_run_report(folder, result)

@@ -289,4 +289,39 @@ def validate(s: Spec) -> Spec:
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
         _fail("sensors.temperature.name", dup, "sensor names must be unique")
+    if s.transient is not None:
+        _validate_transient(s)
     return s
+
+
+def _validate_transient(s: Spec) -> None:
+    """The warm-up's times and duty (``[transient]``, ``[[transient.segment]]``)."""
+    tr = s.transient
+    if tr.time_step_s > tr.duration_s:
+        _fail("transient.time_step_s", tr.time_step_s, f"must not exceed transient.duration_s = {tr.duration_s:g}")
+    for key in ("output_interval_s", "snapshot_interval_s"):
+        v = getattr(tr, key)
+        if v is not None and v > tr.duration_s:
+            _fail(f"transient.{key}", v, f"must not exceed transient.duration_s = {tr.duration_s:g}")
+    if tr.duration_s / tr.time_step_s > 1e6:
+        _fail("transient.time_step_s", tr.time_step_s, "allowed: at most 1e6 steps over transient.duration_s")
+    segs = tr.segment
+    if segs and segs[0].start_s != 0.0:
+        _fail("transient.segment[0].start_s", segs[0].start_s, "the first segment must start at 0 s")
+    for i, seg in enumerate(segs):
+        if i > 0 and not seg.start_s > segs[i - 1].start_s:
+            _fail(f"transient.segment[{i}].start_s", seg.start_s, "segment starts must increase strictly")
+        if seg.start_s >= tr.duration_s:
+            _fail(
+                f"transient.segment[{i}].start_s",
+                seg.start_s,
+                f"must be before transient.duration_s = {tr.duration_s:g}",
+            )
+        if seg.rpm > 0 and s.operation.friction_torque is None and s.operation.friction_coefficient is None:
+            _fail(
+                f"transient.segment[{i}].rpm",
+                seg.rpm,
+                "give operation.friction_torque (curve) or operation.friction_coefficient when rpm > 0",
+            )
+        if seg.heat_pad_W > 0 and s.table is None:
+            _fail(f"transient.segment[{i}].heat_pad_W", seg.heat_pad_W, "a heat pad needs a [table]")

@@ -217,6 +217,39 @@ class Sensors:
     temperature: tuple[TemperatureSensor, ...] = seq(tuple)
 
 
+@dataclass(frozen=True)
+class Catalogue:
+    """The maker's data of the nut, for the comparison in ``stiffness_breakdown.csv``."""
+
+    rigidity_N_per_um: float = num(gt=0, le=1e5, doc="rigidity K of the dimension table (at 10 % of C_a preload)")
+    dynamic_load_rating_N: float = num(gt=0, le=1e8, doc="basic dynamic load rating C_a")
+
+
+@dataclass(frozen=True)
+class DutySegment:
+    """From ``start_s`` on (until the next segment) the screw turns at ``rpm`` and the heat pad
+    gives ``heat_pad_W``."""
+
+    start_s: float = num(ge=0, doc="segment start, from the ambient state at 0 s")
+    rpm: float = num(ge=0, le=20000)
+    heat_pad_W: float = num(0.0, ge=0, le=1e5, doc="heating mat on the table top")
+
+
+TRANSIENT_SCHEMES = ("bdf2", "crank_nicolson", "implicit_euler")
+
+
+@dataclass(frozen=True)
+class Transient:
+    """The warm-up of ``ballscrew warmup``: from the ambient state over ``duration_s``."""
+
+    duration_s: float = num(gt=0, le=1e7)
+    time_step_s: float = num(gt=0, le=1e6, doc="largest step; shortened to land on segment starts")
+    scheme: str = choice("bdf2", options=TRANSIENT_SCHEMES)
+    output_interval_s: float | None = opt(gt=0, doc="rows of warmup.csv (default: every time step)")
+    snapshot_interval_s: float | None = opt(gt=0, doc="3D fields of warmup.pvd (default: duration / 16)")
+    segment: tuple[DutySegment, ...] = seq(tuple, doc="duty cycle (default: operation.rpm and heat_pad_W)")
+
+
 PART_NAMES = ("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating")
 
 
@@ -240,6 +273,8 @@ class Spec:
     bearing_fixed: BearingHousing | None = None
     bearing_floating: BearingHousing | None = None
     sensors: Sensors = field(default_factory=Sensors)
+    catalogue: Catalogue | None = None
+    transient: Transient | None = None
 
     # ----------------------------------------------------------------- derived geometry
     @property
@@ -318,6 +353,12 @@ class Spec:
         from .load import validate
 
         return validate(dataclasses.replace(self, **changes))
+
+    def duty_segments(self) -> tuple[DutySegment, ...]:
+        """The warm-up's duty: ``transient.segment``, or one segment at the operating point."""
+        if self.transient is not None and self.transient.segment:
+            return self.transient.segment
+        return (DutySegment(start_s=0.0, rpm=self.operation.rpm, heat_pad_W=self.operation.heat_pad_W),)
 
     def with_preload(self, force_N: float) -> "Spec":
         return self.replace(preload=dataclasses.replace(self.preload, force_N=force_N))

@@ -1,0 +1,229 @@
+"""What a feed-drive engineer reads of a run (issue 12): the thermal position error over the
+stroke, the stiffness by part against the catalogue, their files, plots and ``report.html``.
+
+:func:`extras` computes the figures for ``summary.json``; :func:`write_files` writes
+``compensation.csv``, ``screw_growth.csv``, ``stiffness_breakdown.csv`` and their plots;
+:func:`write_run_report` writes ``report.html`` from everything in the folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import positioning as pos
+from .report_html import Figure, Section, Table, write_report
+
+
+def catalogue_summary(spec, results: dict) -> dict | None:
+    """The catalogue's nut rigidity at the spec's preload beside the computed ones (first load
+    step of each case), or None without a ``[catalogue]``."""
+    from beam.compliance import CONTACT_PARTS, NUT_PARTS, catalogue_rigidity_N_per_um, rigidity_N_per_um
+
+    cat = spec.catalogue
+    if cat is None:
+        return None
+    K = catalogue_rigidity_N_per_um(cat.rigidity_N_per_um, cat.dynamic_load_rating_N, spec.preload.force_N)
+    out = {
+        "rigidity_N_per_um": cat.rigidity_N_per_um,
+        "dynamic_load_rating_N": cat.dynamic_load_rating_N,
+        "preload_N": spec.preload.force_N,
+        "catalogue_rigidity_at_preload_N_per_um": K,
+        "formula": "K (F_a0 / (0.1 C_a))^(1/3)",
+    }
+    for case, r in results.items():
+        c = r.compliance_um_per_kN
+        out[case] = {
+            "force_N": float(r.force_N[0]),
+            "contact_rigidity_N_per_um": rigidity_N_per_um(c, CONTACT_PARTS, 0),
+            "nut_rigidity_N_per_um": rigidity_N_per_um(c, NUT_PARTS, 0),
+        }
+    return out
+
+
+def extras(spec, results: dict, positioning) -> dict:
+    """The entries this module adds to ``summary.json``."""
+    from beam.csv_io import stiffness_breakdown_rows
+
+    return {
+        "positioning": pos.summary(positioning) if positioning is not None else None,
+        "stiffness_breakdown": stiffness_breakdown_rows(results),
+        "catalogue": catalogue_summary(spec, results),
+    }
+
+
+def write_files(folder: Path, spec, results: dict, positioning) -> None:
+    """The CSV files and plots of the position error and the stiffness breakdown."""
+    import beam
+    from beam.compliance import PARTS
+
+    from . import plots
+
+    cat = catalogue_summary(spec, results)
+    K_cat = None if cat is None else cat["catalogue_rigidity_at_preload_N_per_um"]
+    beam.write_stiffness_breakdown_csv(folder / "stiffness_breakdown.csv", results, K_cat)
+    case = "thermal" if "thermal" in results else "isothermal"
+    r = results[case]
+    plots.plot_compliance_breakdown(
+        folder / "stiffness_breakdown.png",
+        r.force_N,
+        {p: r.compliance_um_per_kN[p] for p in PARTS},
+        title=f"{spec.name}: axial compliance at the table by part ({case})",
+    )
+    if positioning is None:
+        return
+    p = positioning
+    pos.write_compensation_csv(folder / "compensation.csv", p)
+    pos.write_screw_growth_csv(folder / "screw_growth.csv", p)
+    lay_x = 1e3 * float(np.mean(beam.layout(spec).ball_x_m["nut1"]))
+    plots.plot_screw_growth(
+        folder / "screw_growth.png",
+        p.screw_x_mm,
+        p.screw_growth_along_um,
+        lay_x,
+        title=f"{spec.name}: thermal growth of the screw",
+    )
+    plots.plot_positioning_error(
+        folder / "positioning_error.png",
+        p.position_mm,
+        p.error_um,
+        p.screw_growth_um,
+        title=f"{spec.name}: thermal positioning error over the stroke",
+    )
+
+
+def _fig(folder: Path, name: str, caption: str) -> tuple:
+    for suffix in (".svg", ".png"):
+        f = folder / f"{name}{suffix}"
+        if f.exists():
+            return (Figure(f, caption),)
+    return ()
+
+
+def spec_values(spec) -> tuple:
+    """The spec's key values, (name, value) pairs."""
+    sc, op = spec.screw, spec.operation
+    return (
+        ("spec", spec.name),
+        ("screw d0 x lead [mm]", f"{sc.pitch_diameter_mm:g} x {sc.lead_mm:g}"),
+        ("screw length [mm]", sc.length_mm),
+        ("ball diameter [mm]", spec.balls.diameter_mm),
+        ("balls per nut", spec.balls_per_nut("nut1")),
+        ("preload per nut [N]", spec.preload.force_N),
+        ("speed [rpm]", op.rpm),
+        ("ambient [°C]", op.ambient_C),
+        ("stroke [mm]", op.stroke_mm),
+        ("heat pad [W]", op.heat_pad_W),
+        ("fixed bearing [N/µm]", spec.beam.fixed_bearing_stiffness_N_per_um or "rigid"),
+    )
+
+
+def _positioning_section(folder: Path, summary: dict, p) -> Section:
+    s = summary["positioning"]
+    names = list(p.sensor_T_C)
+    rows = tuple(
+        (p.position_mm[i], p.error_um[i], p.screw_growth_um[i], *(p.sensor_T_C[n][i] for n in names))
+        for i in range(len(p.position_mm))
+    )
+    return Section(
+        "Thermal positioning error",
+        paragraphs=(
+            "Steady state of the spec's duty: the screw's share of the friction heat spread over the swept band, "
+            "the nut pair's temperatures carried along the stroke, the screw's field fixed. Error = displacement "
+            "of nut 1's load point (the table) at 0 N relative to the cold screw; positive away from the fixed "
+            "bearing. compensation.csv holds the table below.",
+        ),
+        values=(
+            ("error at the spec's position [µm]", s["error_at_spec_position_um"]),
+            ("error over the stroke [µm]", f"{s['error_range_um'][0]:.2f} .. {s['error_range_um'][1]:.2f}"),
+            ("screw growth at nut 1's balls [µm]", s["screw_growth_at_nut1_balls_um"]),
+            ("screw growth at the free end [µm]", s["screw_growth_at_free_end_um"]),
+        ),
+        figures=_fig(folder, "positioning_error", "table position error over the stroke")
+        + _fig(folder, "screw_growth", "the screw's free growth from the fixed bearing"),
+        tables=(
+            Table(
+                ("position_mm", "error_um", "screw_growth_um", *(pos.sensor_column(n) for n in names)),
+                rows,
+                "Compensation table",
+            ),
+        ),
+    )
+
+
+def _stiffness_section(folder: Path, summary: dict, results: dict) -> Section:
+    from beam.csv_io import STIFFNESS_BREAKDOWN_COLUMNS
+
+    rows = tuple(tuple(r[c] for c in STIFFNESS_BREAKDOWN_COLUMNS) for r in summary["stiffness_breakdown"])
+    stiff = tuple(
+        (case, r["force_N"], r["displacement_um"], r["secant_N_per_um"], r["tangent_N_per_um"])
+        for case, res in results.items()
+        for r in res.stiffness_rows()
+    )
+    values = ()
+    cat = summary.get("catalogue")
+    if cat:
+        case = "thermal" if "thermal" in cat else "isothermal"
+        values = (
+            ("catalogue rigidity at the preload [N/µm]", cat["catalogue_rigidity_at_preload_N_per_um"]),
+            ("computed contact rigidity [N/µm]", cat[case]["contact_rigidity_N_per_um"]),
+            ("computed nut rigidity (contacts, bodies, spacer) [N/µm]", cat[case]["nut_rigidity_N_per_um"]),
+        )
+    return Section(
+        "Stiffness",
+        paragraphs=(
+            "stiffness.csv: the displacement sensor's reading (nut 1 against the screw beside it). "
+            "stiffness_breakdown.csv: the tangent compliance at the table relative to the fixed bearing, split "
+            "by energy into the parts; the parts add up to the total.",
+        ),
+        values=values,
+        figures=_fig(folder, "load_displacement", "load-displacement")
+        + _fig(folder, "stiffness_breakdown", "compliance by part"),
+        tables=(
+            Table(("case", "force_N", "displacement_um", "secant_N_per_um", "tangent_N_per_um"), stiff, "Stiffness"),
+            Table(STIFFNESS_BREAKDOWN_COLUMNS, rows, "Compliance by part"),
+        ),
+    )
+
+
+def _thermal_section(folder: Path, summary: dict, spec, result) -> Section:
+    names = [t.name for t in spec.sensors.temperature]
+    profiles = {c: result.profile(c) for c in result.mesh.part_names}
+    sensors = pos.sensor_temperatures_C(spec, profiles)
+    parts = tuple((p, summary["T_mean_C"][p], summary["T_max_C"][p]) for p in summary["T_mean_C"])
+    return Section(
+        "Temperatures",
+        values=(
+            ("heat input [W]", summary["heat_input_W"]),
+            ("heat balance mismatch", summary["relative_mismatch"]),
+            ("nut 1 - nut 2 [K]", summary["temperature_differences_K"]["nut1_minus_nut2_K"]),
+        ),
+        figures=_fig(folder, "temperature_along_axis", "cross-section mean temperature along the axis"),
+        tables=(
+            Table(("sensor", "T_C"), tuple((n, sensors[n]) for n in names), "Temperature sensors"),
+            Table(("part", "T_mean_C", "T_max_C"), parts, "Parts"),
+            Table(("source", "W"), tuple(summary["sources_W"].items()), "Heat sources"),
+            Table(("face", "W"), tuple(summary["losses_W"].items()), "Heat losses"),
+        ),
+    )
+
+
+def write_run_report(folder: Path, result) -> Path:
+    """``report.html`` of a run, in reading order: key values, position error, temperatures,
+    stiffness, ball loads, the 3D view."""
+    s, summ = result.spec, result.summary
+    pre = summ.get("preload_N", {})
+    head = [("preload nut 1 after the thermal load [N]", pre.get("nut1", {}).get("thermal"))]
+    sections = [Section("Spec", values=spec_values(s) + tuple(head))]
+    if result.positioning is not None:
+        sections.append(_positioning_section(folder, summ, result.positioning))
+    sections.append(_thermal_section(folder, summ, s, result))
+    sections.append(_stiffness_section(folder, summ, result.beam))
+    sections.append(Section("Ball loads", figures=_fig(folder, "ball_loads", "ball normal loads at the largest load")))
+    view = folder / "temperature_3d.png"
+    if view.exists():
+        sections.append(Section("3D temperature field", figures=(Figure(view, "temperature.vtu, clipped"),)))
+    versions = tuple((k, v) for k, v in summ.get("versions", {}).items())
+    sections.append(Section("Run", values=versions + (("mesh nodes", summ["mesh"]["nodes"]),)))
+    return write_report(folder / "report.html", f"{s.name}: ball screw run", sections, "ballscrew run")

@@ -1,0 +1,223 @@
+"""Thermal positioning error along the stroke and the compensation table (issue 12).
+
+The model of the table (``compensation.csv``), stated in the README:
+
+- **steady state of the spec's duty**: the field of the run (``[operation]``), the friction heat
+  on the screw spread over the band the nut pair sweeps over the stroke (reference eq. 3.4 and
+  Figure 7), the nuts' share on their raceways;
+- **the heat follows the nut**: moving the nut pair by an offset p along the stroke carries the
+  temperature profiles of the nut pair's parts (nuts, spacer, table) with it, while the screw's
+  profile and the bearings' stay where they are: the screw averages the moving heat source over
+  its long time constant, the nuts take theirs along (a screw warmed locally under the nuts at
+  their nominal place keeps that warm zone when the nuts move; the limit of this model);
+- **error(p)**: the beam model's axial displacement of nut 1's load point, the flange face bolted
+  to the table (:func:`beam.layout.load_point_mm`), with the nut pair at p under that field at
+  zero external load, relative to the cold preloaded screw (:func:`beam.growth.table_error_um`).
+  It holds the screw's free thermal growth up to nut 1's balls (the integral of alpha dT from
+  the fixed bearing, :func:`beam.growth.component_growth_m`), the change of the ball approach
+  with the preload, and nut 1's growth between its balls and the flange.  The fixed bearing's
+  spring (``beam.fixed_bearing_stiffness_N_per_um``) is in the model; with no external load it
+  carries no force, so it does not move the table.  The table's own growth above the nut is not
+  modelled (the beam has no table).
+- **sign**: positive error = the table stands further from the fixed bearing (towards +x) than
+  the cold screw puts it; a CNC compensates by commanding -error.
+
+``position_mm`` is the x of nut 1's load point (x = 0 at the screw's fixed-bearing end).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ballscrew.errors import InputError
+from ballscrew.spec._fields import to_dict
+from ballscrew.spec.load import spec_from_dict
+
+#: parts that travel with the nut pair
+MOVING_PARTS = ("nut1", "nut2", "spacer", "table")
+N_POSITIONS = 11  # every tenth of the stroke
+
+
+@dataclass(frozen=True)
+class PositioningResult:
+    """The table's thermal position error along the stroke.
+
+    Attributes
+    ----------
+    offset_mm : ndarray (n,), shift of the nut pair from the spec's position
+    position_mm : ndarray (n,), x of nut 1's load point at each offset
+    error_um : ndarray (n,), thermal position error of the table (see module docstring)
+    screw_growth_um : ndarray (n,), the screw's free growth at nut 1's ball centroid
+    sensor_T_C : dict sensor name -> ndarray (n,), the temperature sensors at each offset
+    screw_x_mm, screw_dT_K, screw_growth_along_um : ndarrays along the screw's beam nodes: the
+        temperature rise over the reference temperature and the free growth from the fixed bearing
+    nominal : int, index of the spec's own position (offset 0)
+    """
+
+    offset_mm: np.ndarray
+    position_mm: np.ndarray
+    error_um: np.ndarray
+    screw_growth_um: np.ndarray
+    sensor_T_C: dict
+    screw_x_mm: np.ndarray
+    screw_dT_K: np.ndarray
+    screw_growth_along_um: np.ndarray
+    nominal: int
+
+
+def shifted_nut_pair(spec, offset_mm: float):
+    """The spec with the nut pair (nuts, spacer, table, the displacement sensor and the temperature
+    sensors on those parts) moved by ``offset_mm`` along x, validated once."""
+    if offset_mm == 0.0:
+        return spec
+    data = to_dict(spec)
+    for part in ("nut1", "nut2", "table"):
+        if part in data:
+            data[part]["x_start_mm"] += offset_mm
+    sensors = data.get("sensors", {})
+    if sensors.get("displacement_x_mm") is not None:
+        sensors["displacement_x_mm"] += offset_mm
+    for t in sensors.get("temperature", []):
+        if t["component"] in MOVING_PARTS:
+            t["x_mm"] += offset_mm
+    return spec_from_dict(data)
+
+
+def stroke_offsets_mm(spec, n: int = N_POSITIONS) -> np.ndarray:
+    """n offsets evenly over ``operation.stroke_mm`` (centred on the spec's position), kept on
+    the threaded screw; the spec's position (0) is always one of them."""
+    half = 0.5 * spec.operation.stroke_mm
+    lo = max(-half, spec.seat_fixed_end_mm - spec.nut1.x_start_mm)
+    hi = min(half, spec.seat_floating_start_mm - spec.nut2.x_end_mm)
+    if n < 1 or hi - lo <= 0.0:
+        return np.zeros(1)
+    return np.unique(np.concatenate([np.linspace(lo, hi, n), [0.0]]))
+
+
+def sensor_temperatures_C(spec, profiles: dict) -> dict:
+    """Each temperature sensor's reading: the cross-section mean of its component interpolated at
+    its x.  ``profiles``: component -> (x_mm (n,), T_C (n,))."""
+    out = {}
+    for t in spec.sensors.temperature:
+        if t.component not in profiles:
+            raise InputError(f"sensors.temperature {t.name!r}: component {t.component!r} has no temperatures")
+        x, T = profiles[t.component]
+        out[t.name] = float(np.interp(t.x_mm, x, T))
+    return out
+
+
+def _beam_temperatures(lay, profiles: dict, offset_mm: float) -> dict:
+    """T_C at the layout's nodes: the moving parts' profiles shifted by the offset."""
+    temps = {}
+    for comp, x_m in lay.nodes_x_m.items():
+        x_mm, T = profiles[comp]
+        shift = offset_mm if comp in MOVING_PARTS else 0.0
+        temps[comp] = np.interp(1e3 * np.asarray(x_m) - shift, x_mm, T)
+    return temps
+
+
+def _screw_growth(spec, profiles: dict):
+    """(x_mm, dT_K, growth_um) along the screw's beam nodes at the spec's position."""
+    import beam
+    from beam.solve import temperature_rise_K
+    from beam.system import build_system
+
+    lay = beam.layout(spec)
+    system = build_system(spec, lay, beam.hertz.ball_contact(spec))
+    dT = temperature_rise_K(spec, lay, system, _beam_temperatures(lay, profiles, 0.0))
+    o, x = system.offsets["screw"], lay.nodes_x_m["screw"]
+    u = beam.growth.component_growth_m(system, dT, "screw")
+    return 1e3 * x, dT[o : o + len(x)], 1e6 * u
+
+
+def positioning_error(spec, profiles: dict, n_positions: int = N_POSITIONS) -> PositioningResult:
+    """The thermal position error of the table along the stroke (module docstring).
+
+    ``profiles``: component -> (x_mm, T_C), the steady cross-section means of every part.
+    Raises :class:`ballscrew.errors.SolveError` (via the beam) when a position does not converge.
+    """
+    import beam
+    from ballscrew.errors import SolveError
+
+    x_s, dT_s, growth = _screw_growth(spec, profiles)
+    offsets = stroke_offsets_mm(spec, n_positions)
+    rows = {"position": [], "error": [], "growth": [], "sensors": []}
+    for off in offsets:
+        s = shifted_nut_pair(spec, float(off))
+        s = s.replace(loads=dataclasses.replace(s.loads, force_N=(0.0,)))
+        lay = beam.layout(s)
+        res = beam.solve(s, _beam_temperatures(lay, profiles, float(off)), layout=lay)
+        if not res.converged:
+            raise SolveError(f"positioning: beam at offset {off:g} mm did not converge ({res.message})")
+        centroid_mm = 1e3 * float(np.mean(lay.ball_x_m["nut1"]))
+        rows["position"].append(1e3 * lay.load_x_m)
+        rows["error"].append(beam.growth.table_error_um(res, lay))
+        rows["growth"].append(float(np.interp(centroid_mm, x_s, growth)))
+        moved = {c: (x + (off if c in MOVING_PARTS else 0.0), T) for c, (x, T) in profiles.items()}
+        rows["sensors"].append(sensor_temperatures_C(s, moved))
+    names = [t.name for t in spec.sensors.temperature]
+    return PositioningResult(
+        offset_mm=np.asarray(offsets, dtype=float),
+        position_mm=np.asarray(rows["position"]),
+        error_um=np.asarray(rows["error"]),
+        screw_growth_um=np.asarray(rows["growth"]),
+        sensor_T_C={n: np.array([r[n] for r in rows["sensors"]]) for n in names},
+        screw_x_mm=x_s,
+        screw_dT_K=dT_s,
+        screw_growth_along_um=growth,
+        nominal=int(np.argmin(np.abs(offsets))),
+    )
+
+
+def sensor_column(name: str) -> str:
+    """The CSV column of a temperature sensor: its name, then the unit."""
+    return f"{name}_T_C"
+
+
+def _write_rows(path, header, rows) -> Path:
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    return path
+
+
+def write_compensation_csv(path, res: PositioningResult) -> Path:
+    """``compensation.csv``: position_mm, error_um, screw_growth_um, offset_mm, one
+    ``{sensor}_T_C`` per temperature sensor."""
+    names = list(res.sensor_T_C)
+    header = ["position_mm", "error_um", "screw_growth_um", "offset_mm"] + [sensor_column(n) for n in names]
+    rows = [
+        [repr(float(v)) for v in (res.position_mm[i], res.error_um[i], res.screw_growth_um[i], res.offset_mm[i])]
+        + [repr(float(res.sensor_T_C[n][i])) for n in names]
+        for i in range(len(res.position_mm))
+    ]
+    return _write_rows(path, header, rows)
+
+
+def write_screw_growth_csv(path, res: PositioningResult) -> Path:
+    """``screw_growth.csv``: x_mm, dT_K, growth_um along the screw (relative to the fixed bearing)."""
+    rows = [
+        [repr(float(x)), repr(float(d)), repr(float(u))]
+        for x, d, u in zip(res.screw_x_mm, res.screw_dT_K, res.screw_growth_along_um)
+    ]
+    return _write_rows(path, ["x_mm", "dT_K", "growth_um"], rows)
+
+
+def summary(res: PositioningResult) -> dict:
+    """The figures of ``summary.json``'s ``positioning``."""
+    i = res.nominal
+    return {
+        "error_at_spec_position_um": float(res.error_um[i]),
+        "error_range_um": [float(res.error_um.min()), float(res.error_um.max())],
+        "stroke_positions_mm": [float(res.position_mm[0]), float(res.position_mm[-1])],
+        "screw_growth_at_nut1_balls_um": float(res.screw_growth_um[i]),
+        "screw_growth_at_free_end_um": float(res.screw_growth_along_um[-1]),
+        "sign": "positive: the table stands further from the fixed bearing (+x) than on the cold screw",
+    }
