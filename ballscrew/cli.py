@@ -72,9 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _extra_commands():
     """Subcommands of the later stages (their modules import their stages lazily)."""
     from ballscrew.gap import cli as gap_cli
-    from ballscrew.pipeline import run_cmd
+    from ballscrew.pipeline import run_cmd, warmup_cmd
 
-    return [run_cmd.add_subcommands, gap_cli.add_subcommands]
+    return [run_cmd.add_subcommands, warmup_cmd.add_subcommands, gap_cli.add_subcommands]
 
 
 def _one_line(exc: BaseException) -> str:

@@ -37,12 +37,14 @@ TOL_X = 1e-9
 
 @dataclass(frozen=True)
 class Bar:
-    """A conducting bar: nodes x_m (n,), element sections area_m2 (n-1,), conductivity [W/(m K)]."""
+    """A conducting bar: nodes x_m (n,), element sections area_m2 (n-1,), conductivity [W/(m K)],
+    and for transients its volumetric heat capacity rho c [J/(m3 K)] (0: none given)."""
 
     name: str
     x_m: np.ndarray
     area_m2: np.ndarray
     k_W_per_mK: float
+    rho_c_J_per_m3K: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -337,6 +339,32 @@ def assemble(bars, faces=(), links=()) -> Assembly:
         else:
             raise BeamInputError(f"face {f.name!r}: kind {f.kind!r}; allowed: 'lateral', 'point'")
     return Assembly(bars, tuple(faces), n, off, dof, K_cond, tuple(fgeo))
+
+
+def capacity_matrix(asm: Assembly) -> sp.csr_matrix:
+    """Heat capacity [C] [J/K] on the unknowns: per element rho c A L / 6 [[2, 1], [1, 2]], the
+    consistent matrix of linear elements (the c rho T' term of reference eq. 4.4; eq. 4.10's [C]).
+
+    Raises :class:`BeamInputError` when a bar has no rho c (a transient needs every bar's).
+    """
+    trip = _Triplets(asm.dof)
+    for b in asm.bars:
+        if not (b.rho_c_J_per_m3K > 0 and np.isfinite(b.rho_c_J_per_m3K)):
+            raise BeamInputError(
+                f"bar {b.name!r}: rho_c_J_per_m3K = {b.rho_c_J_per_m3K!r}; allowed: > 0 for a transient"
+            )
+        i = asm.offsets[b.name] + np.arange(len(b.x_m) - 1)
+        d, o = _lumped_pair(np.diff(b.x_m), b.rho_c_J_per_m3K * b.area_m2)
+        trip.pairs(i, i + 1, d, o)
+    return trip.matrix(asm.n)
+
+
+def unknowns_of(asm: Assembly, per_bar: dict) -> np.ndarray:
+    """The vector on the unknowns (n,) of nodal values per bar (bonded nodes share a value)."""
+    out = np.zeros(asm.n)
+    for b in asm.bars:
+        out[asm.bar_dofs(b.name)] = np.asarray(per_bar[b.name], dtype=float)
+    return out
 
 
 def _face_losses(asm: Assembly, per_face, T, T_air_C) -> dict:

@@ -173,7 +173,8 @@ def part_network(
         a, b = rng[p]
         x = grid[(grid >= a - 1e-9) & (grid <= b + 1e-9)]
         A, D = _section_m(spec, p, x)
-        bars[p] = Bar(p, x, A, spec.material_of(p).thermal_conductivity_W_per_mK)
+        mat = spec.material_of(p)
+        bars[p] = Bar(p, x, A, mat.thermal_conductivity_W_per_mK, mat.density_kg_per_m3 * mat.specific_heat_J_per_kgK)
         D_out[p] = D
     k = {p: bars[p].k_W_per_mK for p in parts}
 
@@ -388,13 +389,65 @@ def solve(
         nut_screw_conductance_factor=nut_screw_conductance_factor,
         convection_factor=convection_factor,
     )
-    th, bars, parts, pl = spec.thermal, net.bars, list(net.bars), net.places
-    sources = []
-    # ---------------------------------------------------------------- sources
+    th, bars = spec.thermal, net.bars
+    sources = duty_sources(
+        spec, net, ball_normal_load_N, share_nut, table_heat_W=table_heat_W, bearing_heat_W=bearing_heat_W
+    )
+    res = solve_network(
+        list(bars.values()),
+        net.faces,
+        net.links,
+        sources,
+        T_air_C=T_air,
+        h_rad=radiation_h(T_air),
+        tol_K=th.tolerance_K,
+        max_iterations=th.max_iterations,
+    )
+    fields = layout_fields(lay, res.x_m, res.T_C)
+    temps = {p: f[1] for p, f in fields.items()}
+    balance = {"sources_W": res.sources_W, "losses_W": res.losses_W, "relative_mismatch": res.relative_mismatch}
+    if not res.converged:
+        log.warning(
+            "1D thermal: h fixed point not converged after %d iterations (change %.3g K)", res.iterations, res.change_K
+        )
+    return Thermal1DResult(res.converged, res.iterations, res.change_K, fields, temps, balance)
+
+
+def radiation_h(T_air_C: float):
+    """Linearised radiation h(T) for emissivity 1 against the air at ``T_air_C`` (the faces scale it)."""
+    return lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air_C)
+
+
+def layout_fields(lay: BeamLayout, x_m: dict, T_C: dict) -> dict:
+    """part -> (x_m, T_C): beam components interpolated at the layout's nodes, other parts on
+    their own bar nodes."""
+    fields = {}
+    for p in x_m:
+        if p in lay.nodes_x_m:
+            xl = lay.nodes_x_m[p]
+            fields[p] = (xl, np.interp(xl, x_m[p], T_C[p]))
+        else:
+            fields[p] = (x_m[p], T_C[p])
+    return fields
+
+
+def duty_sources(
+    spec,
+    net: PartNetwork,
+    ball_normal_load_N=None,
+    heat_partition_nut: float | None = None,
+    *,
+    table_heat_W=0.0,
+    bearing_heat_W=0.0,
+) -> list:
+    """The heat sources of the spec's operating point on the network: Q_ns = M omega (eqs. 3.5,
+    3.6) split by eq. 3.4 into the nuts' raceways (by their ball loads) and the screw's working
+    band, the heat pad, the bearing heat, and the diagnosis's extra table and bearing heat."""
+    pl = net.places
+    share_nut = spec.operation.heat_partition_nut if heat_partition_nut is None else heat_partition_nut
     Q_ns, share = fsrc.friction_heat_W(spec, ball_normal_load_N)
     Q_n = share_nut * Q_ns
-    for n in NUTS:
-        sources.append(LineSource(f"{n}_raceway", *pl[f"{n}_raceway"], Q_n * share[n]))
+    sources = [LineSource(f"{n}_raceway", *pl[f"{n}_raceway"], Q_n * share[n]) for n in NUTS]
     sources.append(LineSource("screw_band", *pl["screw_band"], Q_ns - Q_n))
     if spec.operation.heat_pad_W > 0:
         if spec.table is None:
@@ -409,29 +462,4 @@ def solve(
         P = own + 0.5 * bearing_heat_W
         if P > 0:
             sources.append(LineSource(bname, *pl[bname], P))
-
-    res = solve_network(
-        list(bars.values()),
-        net.faces,
-        net.links,
-        sources,
-        T_air_C=T_air,
-        h_rad=lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air),
-        tol_K=th.tolerance_K,
-        max_iterations=th.max_iterations,
-    )
-    fields, temps = {}, {}
-    for p in parts:
-        x_p, T_p = res.x_m[p], res.T_C[p]
-        if p in lay.nodes_x_m:
-            xl = lay.nodes_x_m[p]
-            fields[p] = (xl, np.interp(xl, x_p, T_p))
-        else:
-            fields[p] = (x_p, T_p)
-        temps[p] = fields[p][1]
-    balance = {"sources_W": res.sources_W, "losses_W": res.losses_W, "relative_mismatch": res.relative_mismatch}
-    if not res.converged:
-        log.warning(
-            "1D thermal: h fixed point not converged after %d iterations (change %.3g K)", res.iterations, res.change_K
-        )
-    return Thermal1DResult(res.converged, res.iterations, res.change_K, fields, temps, balance)
+    return sources

@@ -161,3 +161,26 @@ def test_rigid_bodies_leave_the_contacts_alone_in_the_breakdown(bench):
 def test_catalogue_rigidity_scales_with_the_cube_root_of_the_preload():
     assert catalogue_rigidity_N_per_um(900.0, 40000.0, 4000.0) == pytest.approx(900.0)
     assert catalogue_rigidity_N_per_um(900.0, 40000.0, 32000.0) == pytest.approx(1800.0)
+
+
+def test_catalogue_value_stands_beside_the_computed_rigidities(bench, tmp_path):
+    import csv
+
+    from ballscrew.pipeline.engineer import catalogue_summary
+
+    assert catalogue_summary(bench, {}) is None
+    s = bench.with_value("catalogue", {"rigidity_N_per_um": 1300.0, "dynamic_load_rating_N": 42000.0})
+    results = {"isothermal": beam.solve(s)}
+    cat = catalogue_summary(s, results)
+    expected = 1300.0 * (s.preload.force_N / 4200.0) ** (1.0 / 3.0)
+    assert cat["catalogue_rigidity_at_preload_N_per_um"] == pytest.approx(expected)
+    c = results["isothermal"].compliance_um_per_kN
+    contacts = 1e3 / (c["hertz_nut1"][0] + c["hertz_nut2"][0])
+    assert cat["isothermal"]["contact_rigidity_N_per_um"] == pytest.approx(contacts)
+    assert cat["isothermal"]["nut_rigidity_N_per_um"] < contacts
+    beam.write_stiffness_breakdown_csv(tmp_path / "b.csv", results, cat["catalogue_rigidity_at_preload_N_per_um"])
+    rows = list(csv.DictReader(open(tmp_path / "b.csv")))
+    assert float(rows[0]["catalogue_rigidity_N_per_um"]) == pytest.approx(expected)
+    assert float(rows[0]["contact_rigidity_N_per_um"]) == pytest.approx(contacts)
+    with pytest.raises(spec.SpecError, match="catalogue.dynamic_load_rating_N"):
+        bench.with_value("catalogue", {"rigidity_N_per_um": 1300.0})

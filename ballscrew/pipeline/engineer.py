@@ -209,13 +209,44 @@ def _thermal_section(folder: Path, summary: dict, spec, result) -> Section:
     )
 
 
+def key_results(summary: dict) -> tuple:
+    """The figures an engineer reads first, (name, value) pairs."""
+    out = []
+    p = summary.get("positioning")
+    if p:
+        out += [
+            ("thermal position error of the table at the spec's position [µm]", p["error_at_spec_position_um"]),
+            ("... over the stroke [µm]", f"{p['error_range_um'][0]:.2f} .. {p['error_range_um'][1]:.2f}"),
+            ("screw growth at its free end [µm]", p["screw_growth_at_free_end_um"]),
+        ]
+    pre = summary.get("preload_N", {}).get("nut1", {})
+    if pre:
+        out.append(("preload per nut, cold -> warm [N]", f"{pre['isothermal']:.0f} -> {pre['thermal']:.0f}"))
+    rows = summary.get("stiffness_breakdown") or []
+    if rows:
+        last = [r for r in rows if r["case"] == rows[-1]["case"]][0]
+        out.append(
+            (f"rigidity at the table at {last['force_N']:g} N ({last['case']}) [N/µm]", last["table_rigidity_N_per_um"])
+        )
+        out.append(("rigidity of the nut assembly [N/µm]", last["nut_rigidity_N_per_um"]))
+    cat = summary.get("catalogue")
+    if cat:
+        out.append(("catalogue rigidity at the preload [N/µm]", cat["catalogue_rigidity_at_preload_N_per_um"]))
+    out += [
+        ("heat input [W]", summary["heat_input_W"]),
+        (
+            "hottest: screw / nut 1 / nut 2 [°C]",
+            " / ".join(f"{summary['T_max_C'][p]:.2f}" for p in ("screw", "nut1", "nut2")),
+        ),
+    ]
+    return tuple(out)
+
+
 def write_run_report(folder: Path, result) -> Path:
-    """``report.html`` of a run, in reading order: key values, position error, temperatures,
-    stiffness, ball loads, the 3D view."""
+    """``report.html`` of a run, in reading order: key results, the spec, position error,
+    temperatures, stiffness, ball loads, the 3D view."""
     s, summ = result.spec, result.summary
-    pre = summ.get("preload_N", {})
-    head = [("preload nut 1 after the thermal load [N]", pre.get("nut1", {}).get("thermal"))]
-    sections = [Section("Spec", values=spec_values(s) + tuple(head))]
+    sections = [Section("Key results", values=key_results(summ)), Section("Spec", values=spec_values(s))]
     if result.positioning is not None:
         sections.append(_positioning_section(folder, summ, result.positioning))
     sections.append(_thermal_section(folder, summ, s, result))

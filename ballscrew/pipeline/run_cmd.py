@@ -37,6 +37,8 @@ def _cmd_run(args) -> int:
         f"wrote {args.out}: heat input {s['heat_input_W']:.2f} W, "
         f"T_max nut1 {s['T_max_C']['nut1']:.2f} C, screw {s['T_max_C']['screw']:.2f} C; "
         f"preload nut1 {s['preload_N'].get('nut1', {}).get('thermal', float('nan')):.0f} N after the thermal load; "
+        f"table thermal error {s['positioning']['error_at_spec_position_um']:.1f} um at the nut position "
+        f"({s['positioning']['error_range_um'][0]:.1f}..{s['positioning']['error_range_um'][1]:.1f} over the stroke); "
         f"{sum(result.timings_s.values()):.1f} s"
     )
     return 0

@@ -1,0 +1,304 @@
+"""``ballscrew warmup``: the warm-up over time from the ambient state (issue 12).
+
+The spec's ``[transient]`` gives the duration, the time step, the scheme and the duty cycle
+(``[[transient.segment]]``: from ``start_s`` on, ``rpm`` and ``heat_pad_W``; without segments,
+the ``[operation]`` point from 0 s).  Each segment's duty is the spec's ``[operation]`` with its
+rpm and heat pad.
+
+- 3D (default): the capacity matrix of :mod:`fem3d.capacity` and the operator of
+  :mod:`fem3d.transient`, film coefficients frozen per segment at the steady state of that
+  segment's duty (solved, or read from the stage cache of ``ballscrew run``), so that the operator
+  is fixed and linear over the segment, as for the unit responses of the steady superposition,
+  and the warm-up ends exactly in the steady solution; a segment without heat freezes them at
+  the field of its start.  Every output step reduces the field onto the beam nodes (the plane
+  cuts of :mod:`reduce`, cut once) and solves the beam at 0 N.
+- 1D (``--backend 1d``): the same transient on the 1D model (:mod:`beam.transient1d`).
+
+Outputs: ``warmup.csv`` (time_s, one ``{sensor}_T_C`` per temperature sensor, error_um,
+preload_nut1_N, preload_nut2_N), ``warmup.pvd`` with its ``warmup_NNNN.vtu`` steps (3D only;
+``timestep`` in seconds, coordinates in metres), the plots (PNG and SVG), ``summary.json`` (the
+steady values the warm-up heads for, the time to 90 % and 99 % of the steady rise of every sensor
+and of the error, timings) and ``report.html``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ballscrew import spec as spec_mod
+from ballscrew.errors import InputError
+from ballscrew.jsonio import write_json
+
+from . import positioning as pos
+from .cache import StageCache, default_cache_dir
+from .errors import StageError
+from .outdir import atomic_output_dir
+
+log = logging.getLogger(__name__)
+
+BACKENDS = ("3d", "1d")
+DEFAULT_SNAPSHOTS = 12
+FRACTIONS = (0.9, 0.99)
+
+
+@dataclass(frozen=True)
+class WarmupResult:
+    """The warm-up at its output times.
+
+    Attributes
+    ----------
+    spec, backend : the spec and "3d" or "1d"
+    times_s : ndarray (k,), output times (0 s first)
+    sensor_T_C : dict sensor -> ndarray (k,)
+    error_um : ndarray (k,), the table's thermal position error at the spec's nut position
+    preload_N : dict nut -> ndarray (k,), axial preload of each nut at 0 N
+    steady : dict, the steady state of the last segment's duty: ``sensor_T_C``, ``error_um``,
+        ``preload_N`` (what the warm-up heads for)
+    time_to_fraction_s : dict "90" / "99" -> dict sensor (and "error_um") -> s or None
+    snapshots : tuple of (t_s, T_C (N,)) of the 3D field
+    mesh : the TetMesh (3D) or None
+    steps : int, time steps taken
+    timings_s : dict stage -> s
+    """
+
+    spec: object
+    backend: str
+    times_s: np.ndarray
+    sensor_T_C: dict
+    error_um: np.ndarray
+    preload_N: dict
+    steady: dict
+    time_to_fraction_s: dict
+    snapshots: tuple = ()
+    mesh: object = None
+    steps: int = 0
+    timings_s: dict = field(default_factory=dict)
+    out: Path | None = None
+
+
+class _Due:
+    """Times at multiples of an interval: ``due(t)`` once per multiple reached."""
+
+    def __init__(self, interval_s: float):
+        self.interval, self.next = interval_s, 0.0
+
+    def due(self, t: float) -> bool:
+        if t + 1e-9 * max(1.0, self.interval) < self.next:
+            return False
+        while self.next <= t + 1e-9 * max(1.0, self.interval):
+            self.next += self.interval
+        return True
+
+
+class _BeamReader:
+    """Sensors, table error and preloads of a temperature state (profiles of every part)."""
+
+    def __init__(self, spec):
+        import beam
+
+        self.spec = spec.replace(loads=dataclasses.replace(spec.loads, force_N=(0.0,)))
+        self.layout = beam.layout(self.spec)
+
+    def read(self, profiles: dict) -> dict:
+        import beam
+
+        temps = {c: np.interp(1e3 * x, *profiles[c]) for c, x in self.layout.nodes_x_m.items()}
+        r = beam.solve(self.spec, temps, layout=self.layout)
+        if not r.converged:
+            raise StageError("beam", f"warm-up state did not converge at {r.failed_step}: {r.message}")
+        return {
+            "sensors": pos.sensor_temperatures_C(self.spec, profiles),
+            "error_um": beam.growth.table_error_um(r, self.layout),
+            "preload_N": {n: float(r.preload_N[n]["after"]) for n in ("nut1", "nut2")},
+        }
+
+
+def time_to_fraction_s(times_s, values, start: float, end: float, fraction: float) -> float | None:
+    """First time the rise values - start reaches ``fraction`` of end - start (linear between
+    output times), or None (not reached, or no rise)."""
+    rise = end - start
+    if not abs(rise) > 1e-12:
+        return None
+    r = (np.asarray(values, dtype=float) - start) / rise
+    hit = np.flatnonzero(r >= fraction)
+    if hit.size == 0:
+        return None
+    i = int(hit[0])
+    if i == 0:
+        return float(times_s[0])
+    t0, t1, r0, r1 = times_s[i - 1], times_s[i], r[i - 1], r[i]
+    return float(t0 + (fraction - r0) / (r1 - r0) * (t1 - t0))
+
+
+# --------------------------------------------------------------------------- 3D backend
+def _segment_problems(s, mesh, F_n, cache, force, hits):
+    """Per duty segment: (ThermalProblem, steady T_C, or None for a segment without heat)."""
+    from beam.transient1d import segment_spec
+    from fem3d.problem import problem_from_spec
+
+    from .run import _Clock, _stage_thermal, _wrap
+
+    out = []
+    for seg in s.duty_segments():
+        s_seg = segment_spec(s, seg)
+        prob = _wrap("thermal", problem_from_spec, s_seg, mesh, ball_normal_load_N=F_n)
+        T_ss = None
+        if sum(src.power_W for src in prob.named_sources()) > 0:
+            T_ss, _, _ = _stage_thermal(s_seg, mesh, F_n, cache, force, _Clock(None), hits)
+        out.append((prob, T_ss))
+    return out
+
+
+def _stages_3d(s, mesh, problems) -> list:
+    """The march's stages: the frozen operator of each segment (module docstring)."""
+    from ballscrew.physics.timestep import Stage
+    from fem3d.transient import frozen_system
+
+    segs = s.duty_segments()
+    ends = [sg.start_s for sg in segs[1:]] + [s.transient.duration_s]
+    stages = []
+    for sg, end, (prob, T_ss) in zip(segs, ends, problems):
+        if T_ss is not None:
+            fs = frozen_system(mesh, prob, T_ss)
+            stages.append(Stage(sg.start_s, end, (fs.A, fs.b)))
+            continue
+
+        def at_start(theta, prob=prob):
+            fs = frozen_system(mesh, prob, prob.air_C + theta)
+            return fs.A, fs.b
+
+        stages.append(Stage(sg.start_s, end, at_start))
+    return stages
+
+
+def _profiles_of(cuts, T_C) -> dict:
+    """component -> (x_mm, T_mean_C) of a 3D field, by the precomputed plane cuts."""
+    red = cuts.reduce(T_C)
+    return {c: (1e3 * np.asarray(red.component(c).x_m), np.asarray(red.component(c).T_mean_C)) for c in red.components}
+
+
+def _march_3d(s, mesh, stages, cuts, reader):
+    """(output times, readings, snapshots, steps) of the 3D warm-up."""
+    from ballscrew.physics import timestep
+    from fem3d.capacity import capacity_matrix, rho_c_per_tet
+    from fem3d.transient import amg_factorize
+
+    tr, air = s.transient, s.operation.ambient_C
+    out_due = _Due(tr.output_interval_s or tr.time_step_s)
+    snap_due = _Due(tr.snapshot_interval_s or tr.duration_s / DEFAULT_SNAPSHOTS)
+    times, readings, snaps = [], [], []
+
+    def observe(t, theta):
+        last = t >= tr.duration_s * (1.0 - 1e-12)
+        if snap_due.due(t) or last:
+            snaps.append((float(t), air + theta))
+        if out_due.due(t) or last:
+            times.append(float(t))
+            readings.append(reader.read(_profiles_of(cuts, air + theta)))
+
+    C = capacity_matrix(mesh, rho_c_per_tet(s, mesh))
+    res = timestep.march(C, stages, np.zeros(mesh.n_nodes), tr.time_step_s, tr.scheme, observe, amg_factorize())
+    return np.asarray(times), readings, tuple(snaps), res.steps
+
+
+def _warmup_3d(s, cache, force, clock, scratch: Path):
+    from reduce import cut_planes
+
+    from .run import _stage_mesh, _wrap, preload_normal_load_N, reduction_nodes_m
+
+    hits: dict = {}
+    mesh, _, _ = _stage_mesh(s, cache, force, clock, hits, scratch)
+    with clock.stage("beam"):
+        reader = _wrap("beam", _BeamReader, s)
+        F_n = _wrap("beam", preload_normal_load_N, s, reader.layout)
+    with clock.stage("thermal"):
+        problems = _segment_problems(s, mesh, F_n, cache, force, hits)
+    with clock.stage("reduce"):
+        nodes = reduction_nodes_m(s, reader.layout, mesh.part_names)
+        cuts = _wrap("reduce", cut_planes, mesh.points_m, mesh.tets, mesh.tet_part, mesh.part_names, nodes)
+    with clock.stage("transient"):
+        stages = _wrap("transient", _stages_3d, s, mesh, problems)
+        times, readings, snaps, steps = _wrap("transient", _march_3d, s, mesh, stages, cuts, reader)
+        T_end = problems[-1][1]
+        T_end = np.full(mesh.n_nodes, s.operation.ambient_C) if T_end is None else T_end
+        steady = reader.read(_profiles_of(cuts, T_end))
+    return times, readings, snaps, steps, steady, mesh
+
+
+# --------------------------------------------------------------------------- 1D backend
+def _warmup_1d(s, clock):
+    from beam import transient1d
+
+    from .run import _wrap, preload_normal_load_N
+
+    with clock.stage("beam"):
+        reader = _wrap("beam", _BeamReader, s)
+        F_n = _wrap("beam", preload_normal_load_N, s, reader.layout)
+    with clock.stage("transient"):
+        r1 = _wrap("transient", transient1d.warmup, s, reader.layout, F_n)
+        due = _Due(s.transient.output_interval_s or s.transient.time_step_s)
+        keep = [k for k, t in enumerate(r1.times_s) if due.due(float(t)) or k == len(r1.times_s) - 1]
+        readings = [reader.read({p: (1e3 * x, T[k]) for p, (x, T) in r1.fields.items()}) for k in keep]
+        steady = reader.read({p: (1e3 * x, T) for p, (x, T) in r1.steady.items()})
+    return np.asarray(r1.times_s)[keep], readings, (), r1.steps, steady, None
+
+
+# --------------------------------------------------------------------------- API
+def _assemble(s, backend, times, readings, snaps, steps, steady, mesh, timings) -> WarmupResult:
+    names = [t.name for t in s.sensors.temperature]
+    sensors = {n: np.array([r["sensors"][n] for r in readings]) for n in names}
+    error = np.array([r["error_um"] for r in readings])
+    preload = {nut: np.array([r["preload_N"][nut] for r in readings]) for nut in ("nut1", "nut2")}
+    frac = {}
+    for f in FRACTIONS:
+        key = f"{round(100 * f)}"
+        frac[key] = {n: time_to_fraction_s(times, sensors[n], sensors[n][0], steady["sensors"][n], f) for n in names}
+        frac[key]["error_um"] = time_to_fraction_s(times, error, error[0], steady["error_um"], f)
+    steady_out = {"sensor_T_C": steady["sensors"], "error_um": steady["error_um"], "preload_N": steady["preload_N"]}
+    return WarmupResult(s, backend, times, sensors, error, preload, steady_out, frac, snaps, mesh, steps, timings)
+
+
+def warmup(spec, out=None, *, backend: str = "3d", cache_dir="default", force: bool = False, progress=None):
+    """The warm-up of ``spec`` (a :class:`spec.Spec` or a path) over its ``[transient]``.
+
+    Parameters
+    ----------
+    spec : Spec or path
+    out : folder for the outputs (module docstring), replaced atomically; None: compute only
+    backend : "3d" (default) or "1d"
+    cache_dir, force, progress : as for :func:`ballscrew.pipeline.run.run`
+
+    Raises
+    ------
+    InputError : bad spec, no ``[transient]``, unknown backend
+    StageError : a stage failed or did not converge; nothing is written
+    """
+    from .run import _Clock
+
+    s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec
+    if s.transient is None:
+        raise InputError("transient: missing; allowed: a [transient] section with duration_s and time_step_s")
+    if backend not in BACKENDS:
+        raise InputError(f"backend: got {backend!r}; allowed: {', '.join(BACKENDS)}")
+    cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    clock = _Clock(progress)
+    with tempfile.TemporaryDirectory(prefix="ballscrew-warmup-") as scratch:
+        parts = _warmup_3d(s, cache, force, clock, Path(scratch)) if backend == "3d" else _warmup_1d(s, clock)
+    result = _assemble(s, backend, *parts, clock.timings)
+    if out is not None:
+        from . import warmup_outputs
+
+        with atomic_output_dir(out) as tmp:
+            with clock.stage("outputs"):
+                from .run import _wrap
+
+                _wrap("outputs", warmup_outputs.write_all, result, tmp)
+            write_json(tmp / "summary.json", warmup_outputs.summary(result))
+        result = dataclasses.replace(result, out=Path(out))
+    return result

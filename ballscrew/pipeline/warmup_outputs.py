@@ -1,0 +1,230 @@
+"""The files of ``ballscrew warmup`` (see :mod:`ballscrew.pipeline.warmup`)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from . import positioning as pos
+from . import report_html
+from .report_html import Section, Table
+
+NUTS = ("nut1", "nut2")
+
+
+def csv_columns(result) -> list[str]:
+    """time_s, one ``{sensor}_T_C`` per sensor, error_um, preload_nut1_N, preload_nut2_N."""
+    return [
+        "time_s",
+        *(pos.sensor_column(n) for n in result.sensor_T_C),
+        "error_um",
+        "preload_nut1_N",
+        "preload_nut2_N",
+    ]
+
+
+def write_csv(path, result) -> Path:
+    path = Path(path)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(csv_columns(result))
+        for k, t in enumerate(result.times_s):
+            row = [t, *(v[k] for v in result.sensor_T_C.values()), result.error_um[k]]
+            row += [result.preload_N[n][k] for n in NUTS]
+            w.writerow([repr(float(v)) for v in row])
+    return path
+
+
+def write_pvd(folder: Path, result, name: str = "warmup") -> Path | None:
+    """``{name}.pvd`` and one ``{name}_NNNN.vtu`` per snapshot (point data T_C, cell data
+    component, field data time_s and length_unit_m); the pvd's timestep is in seconds."""
+    from fem3d.vtk import write_temperature_vtu
+
+    if not result.snapshots:
+        return None
+    entries = []
+    for k, (t, T) in enumerate(result.snapshots):
+        f = f"{name}_{k:04d}.vtu"
+        write_temperature_vtu(folder / f, result.mesh, T, field_data={"time_s": np.array([t])})
+        entries.append(f'    <DataSet timestep={quoteattr(repr(float(t)))} group="" part="0" file={quoteattr(f)}/>')
+    text = (
+        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+        "  <Collection>\n" + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n"
+    )
+    path = folder / f"{name}.pvd"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _markers(result, values: dict) -> dict:
+    """Points where each curve reaches 90 % of its steady rise."""
+    out = {}
+    for label, v in values.items():
+        t90 = result.time_to_fraction_s["90"].get(label)
+        if t90 is not None:
+            out[label] = [(t90, float(np.interp(t90, result.times_s, v)))]
+    return out
+
+
+def write_plots(folder: Path, result) -> None:
+    from . import plots
+
+    s = result.spec
+    plots.plot_time_series(
+        folder / "warmup_temperatures.png",
+        result.times_s,
+        {f"{n}": v for n, v in result.sensor_T_C.items()},
+        "sensor temperature [°C]",
+        f"{s.name}: warm-up of the temperature sensors (dots: 90 % of the steady rise)",
+        _markers(result, result.sensor_T_C),
+    )
+    plots.plot_time_series(
+        folder / "warmup_error.png",
+        result.times_s,
+        {"error_um": result.error_um},
+        "thermal position error of the table [µm]",
+        f"{s.name}: thermal position error during the warm-up",
+        _markers(result, {"error_um": result.error_um}),
+    )
+    plots.plot_time_series(
+        folder / "warmup_preload.png",
+        result.times_s,
+        {f"preload {n}": result.preload_N[n] for n in NUTS},
+        "axial preload at 0 N [N]",
+        f"{s.name}: preload during the warm-up",
+    )
+
+
+def summary(result) -> dict:
+    """The content of the warm-up's ``summary.json``."""
+    from .run import _versions
+
+    s, tr = result.spec, result.spec.transient
+    last = -1
+    return {
+        "spec": s.name,
+        "backend": result.backend,
+        "ambient_C": s.operation.ambient_C,
+        "transient": {
+            "duration_s": tr.duration_s,
+            "time_step_s": tr.time_step_s,
+            "scheme": tr.scheme,
+            "steps": result.steps,
+            "segments": [{"start_s": g.start_s, "rpm": g.rpm, "heat_pad_W": g.heat_pad_W} for g in s.duty_segments()],
+            "film_coefficients": "frozen per segment at the steady state of its duty (at its start without heat)",
+        },
+        "end": {
+            "time_s": float(result.times_s[last]),
+            "sensor_T_C": {n: float(v[last]) for n, v in result.sensor_T_C.items()},
+            "error_um": float(result.error_um[last]),
+            "preload_N": {n: float(result.preload_N[n][last]) for n in NUTS},
+        },
+        "lowest_preload": lowest_preload(result),
+        "steady": result.steady,
+        "time_to_fraction_of_steady_rise_s": result.time_to_fraction_s,
+        "timings_s": {k: round(v, 4) for k, v in result.timings_s.items()},
+        "versions": _versions(),
+    }
+
+
+def lowest_preload(result) -> dict:
+    """The lowest axial preload of each nut during the warm-up and when [N, s]."""
+    out = {}
+    for n in NUTS:
+        k = int(np.argmin(result.preload_N[n]))
+        out[n] = {"preload_N": float(result.preload_N[n][k]), "time_s": float(result.times_s[k])}
+    return out
+
+
+def _h(t_s) -> str:
+    return "-" if t_s is None else f"{t_s / 3600.0:.2f}"
+
+
+def write_warmup_report(folder: Path, result) -> Path:
+    """``report.html`` of the warm-up."""
+    from .engineer import _fig, spec_values
+
+    s, tr = result.spec, result.spec.transient
+    names = list(result.sensor_T_C)
+    frac = result.time_to_fraction_s
+    low = lowest_preload(result)
+    rise = tuple(
+        (n, result.sensor_T_C[n][-1], result.steady["sensor_T_C"][n], _h(frac["90"][n]), _h(frac["99"][n]))
+        for n in names
+    )
+    rise += (
+        (
+            "error_um",
+            result.error_um[-1],
+            result.steady["error_um"],
+            _h(frac["90"]["error_um"]),
+            _h(frac["99"]["error_um"]),
+        ),
+    )
+    step = max(1, len(result.times_s) // 24)
+    rows = tuple(
+        (
+            result.times_s[k] / 3600.0,
+            *(result.sensor_T_C[n][k] for n in names),
+            result.error_um[k],
+            *(result.preload_N[n][k] for n in NUTS),
+        )
+        for k in range(0, len(result.times_s), step)
+    )
+    sections = [
+        Section(
+            "Warm-up",
+            paragraphs=(
+                f"From the ambient state over {tr.duration_s / 3600.0:g} h, {result.steps} steps of {tr.scheme} "
+                f"({result.backend} model). Film coefficients frozen per duty segment at the steady state of its duty.",
+            ),
+            values=spec_values(s)
+            + (
+                ("time step [s]", tr.time_step_s),
+                ("lowest preload nut 1 [N]", low["nut1"]["preload_N"]),
+                ("... at [h]", low["nut1"]["time_s"] / 3600.0),
+            ),
+            tables=(
+                Table(
+                    ("quantity", "at the end", "steady", "90 % of the rise [h]", "99 % of the rise [h]"),
+                    rise,
+                    "Time to the steady rise",
+                ),
+                Table(
+                    ("segment start [s]", "rpm", "heat pad [W]"),
+                    tuple((g.start_s, g.rpm, g.heat_pad_W) for g in s.duty_segments()),
+                    "Duty cycle",
+                ),
+            ),
+        ),
+        Section(
+            "Over time",
+            figures=_fig(folder, "warmup_temperatures", "sensor temperatures")
+            + _fig(folder, "warmup_error", "thermal position error of the table")
+            + _fig(folder, "warmup_preload", "preload of each nut"),
+            tables=(
+                Table(
+                    (
+                        "time [h]",
+                        *(pos.sensor_column(n) for n in names),
+                        "error_um",
+                        "preload_nut1_N",
+                        "preload_nut2_N",
+                    ),
+                    rows,
+                    "Samples (warmup.csv holds every output step)",
+                ),
+            ),
+        ),
+    ]
+    return report_html.write_report(folder / "report.html", f"{s.name}: warm-up", sections, "ballscrew warmup")
+
+
+def write_all(result, folder: Path) -> None:
+    write_csv(folder / "warmup.csv", result)
+    write_pvd(folder, result)
+    write_plots(folder, result)
+    write_warmup_report(folder, result)

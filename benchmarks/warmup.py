@@ -1,0 +1,61 @@
+"""The reference example's warm-up (its [transient]: 4 h at its rpm) on the default mesh, 3D and 1D.
+
+Targets (issue 12): the 3D warm-up, cold (mesh, steady field and transient computed, no cache),
+within 3 minutes on this 2-core machine; the 1D fast path's sensor temperatures within 0.3 K of
+the 3D ones at every output time.  Prints the seconds per stage, the load average, and the
+largest 1D - 3D difference per sensor.
+
+    .venv/bin/python benchmarks/warmup.py [SPEC]
+"""
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from ballscrew.pipeline.warmup import warmup  # noqa: E402
+
+
+def main(spec_path=ROOT / "examples" / "reference_bench.toml"):
+    print(f"spec: {spec_path}; load average before: {os.getloadavg()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        r3 = warmup(spec_path, Path(tmp) / "out3", cache_dir=Path(tmp) / "cache")
+        wall3 = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        r1 = warmup(spec_path, None, backend="1d")
+        wall1 = time.perf_counter() - t0
+    tr = r3.spec.transient
+    print(
+        f"3D: {r3.mesh.n_nodes} nodes, {tr.duration_s / 3600:g} h in {r3.steps} {tr.scheme} steps of "
+        f"{tr.time_step_s:g} s, {len(r3.times_s)} output steps: {wall3:.1f} s cold "
+        f"({', '.join(f'{k} {v:.1f}' for k, v in r3.timings_s.items())})"
+    )
+    print(f"1D: {wall1:.1f} s ({', '.join(f'{k} {v:.1f}' for k, v in r1.timings_s.items())})")
+    print(f"load average after: {os.getloadavg()}")
+    worst = 0.0
+    for name in r3.sensor_T_C:
+        d = np.abs(np.interp(r3.times_s, r1.times_s, r1.sensor_T_C[name]) - r3.sensor_T_C[name])
+        worst = max(worst, float(d.max()))
+        t90 = r3.time_to_fraction_s["90"][name]
+        print(
+            f"  {name:<12} 3D end {r3.sensor_T_C[name][-1]:7.3f} C (steady {r3.steady['sensor_T_C'][name]:7.3f}), "
+            f"90 % at {'-' if t90 is None else f'{t90 / 3600:.2f} h':>7}; max |1D - 3D| {d.max():.3f} K "
+            f"at {r3.times_s[int(np.argmax(d))] / 3600:.2f} h"
+        )
+    e = np.abs(np.interp(r3.times_s, r1.times_s, r1.error_um) - r3.error_um)
+    print(
+        f"  table error 3D end {r3.error_um[-1]:.2f} um (steady {r3.steady['error_um']:.2f}); "
+        f"max |1D - 3D| {e.max():.2f} um"
+    )
+    print(f"3D cold within 180 s: {wall3 <= 180.0}; 1D within 0.3 K of 3D at every time: {worst <= 0.3}")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

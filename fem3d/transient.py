@@ -1,0 +1,75 @@
+"""The 3D transient heat problem: the frozen operator of a duty and its step solver (issue 12).
+
+With the capacity matrix C of :mod:`fem3d.capacity` the semi-discrete equation of the reference
+(eq. 4.10) for the rise theta = T - T_air is C theta' + (K + C_c + H(h)) theta = sum_s P_s f_s
+(conduction K, contact conductances C_c, Robin H, the sources' unit loads f_s, as in
+:mod:`fem3d.thermal`).  :func:`frozen_system` freezes the film coefficients at a given field (the
+steady state of a duty, as :func:`fem3d.thermal.unit_responses` does for the superposition):
+the operator is then fixed and linear in the source powers over a duty segment.
+:func:`amg_factorize` gives :func:`ballscrew.physics.timestep.march` its step solver: pyamg's
+smoothed-aggregation CG of :mod:`fem3d.linsolve`, warm-started from the scheme's extrapolation.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ballscrew.errors import SolveError
+
+from .linsolve import AMGCG
+from .problem import ThermalProblem
+from .tetmesh import TetMesh
+from .thermal import _Operator
+
+log = logging.getLogger(__name__)
+
+#: relative residual of each time step's CG solve (the field to ~1e-7 K at these loads)
+STEP_RTOL = 1e-8
+
+
+@dataclass(frozen=True)
+class FrozenSystem:
+    """A = K + C_c + H(h frozen) [W/K] (N, N), b = sum_s P_s f_s [W] (N,), the powers used."""
+
+    A: sp.csr_matrix
+    b: np.ndarray
+    powers_W: dict
+
+
+def frozen_system(mesh: TetMesh, prob: ThermalProblem, state_T_C: np.ndarray) -> FrozenSystem:
+    """The operator with h (convection and linearised radiation) evaluated at ``state_T_C`` (N,)
+    and the load of the problem's own source powers."""
+    op = _Operator(mesh, prob)
+    h_conv, h_rad = op.film_coefficients(np.asarray(state_T_C, dtype=float))
+    A = (op.K + op.robin([c + r for c, r in zip(h_conv, h_rad)])).tocsr()
+    powers = {s.name: s.power_W for s in op.sources if op.unit_loads[s.name] is not None}
+    return FrozenSystem(A, op.load(powers), powers)
+
+
+def amg_factorize(rtol: float = STEP_RTOL):
+    """factorize(M) -> solve(rhs, guess) by AMG-preconditioned CG; raises :class:`SolveError`
+    when a step's solve does not converge."""
+
+    def factorize(M):
+        M = sp.csr_matrix(M)
+        solver = AMGCG(M)
+
+        def solve(rhs, guess=None):
+            x, stats = solver.solve(M, rhs, x0=guess, rtol=rtol)
+            if not stats.converged:
+                raise SolveError(
+                    f"time step: CG did not converge ({stats.iterations} iterations, residual {stats.residual:.3g})"
+                )
+            solve.iterations.append(stats.iterations)
+            return x
+
+        solve.iterations = []
+        factorize.solvers.append(solve)
+        return solve
+
+    factorize.solvers = []
+    return factorize
