@@ -5,6 +5,7 @@ The API a notebook needs::
     import ballscrew
     spec = ballscrew.load_spec("examples/reference_bench.toml")
     result = ballscrew.run(spec)                 # CAD, mesh, 3D thermal, reduction, beam
+    warm = ballscrew.warmup(spec)                # the [transient] warm-up over time
     result.to_dataframe("stiffness")             # pandas tables of every output
     campaign = ballscrew.load_campaign("bench_data/", spec)
     report = ballscrew.diagnose(spec, campaign)  # where, which effect, how far
@@ -33,6 +34,7 @@ _API = {
     "SolveError": ("ballscrew.errors", "SolveError"),
     "run": ("ballscrew.pipeline.run", "run"),
     "RunResult": ("ballscrew.pipeline.run", "RunResult"),
+    "warmup": ("ballscrew.pipeline.warmup", "warmup"),
     "load_campaign": ("ballscrew.gap.measurements", "load_campaign"),
     "diagnose": ("ballscrew.gap.diagnose", "diagnose"),
     "synthesize": ("ballscrew.gap.synth", "synthesize"),

@@ -155,7 +155,7 @@ def positioning_error(spec, profiles: dict, n_positions: int = N_POSITIONS) -> P
         if not res.converged:
             raise SolveError(f"positioning: beam at offset {off:g} mm did not converge ({res.message})")
         centroid_mm = 1e3 * float(np.mean(lay.ball_x_m["nut1"]))
-        rows["position"].append(1e3 * lay.load_x_m)
+        rows["position"].append(round(1e3 * lay.load_x_m, 9))  # mm, without the m -> mm round-off
         rows["error"].append(beam.growth.table_error_um(res, lay))
         rows["growth"].append(float(np.interp(centroid_mm, x_s, growth)))
         moved = {c: (x + (off if c in MOVING_PARTS else 0.0), T) for c, (x, T) in profiles.items()}

@@ -143,82 +143,59 @@ def _h(t_s) -> str:
     return "-" if t_s is None else f"{t_s / 3600.0:.2f}"
 
 
-def write_warmup_report(folder: Path, result) -> Path:
-    """``report.html`` of the warm-up."""
-    from .engineer import _fig, spec_values
-
-    s, tr = result.spec, result.spec.transient
-    names = list(result.sensor_T_C)
+def _rise_table(result) -> Table:
+    """End, steady and the times to 90 % / 99 % of the steady rise, per sensor and the error."""
     frac = result.time_to_fraction_s
-    low = lowest_preload(result)
-    rise = tuple(
-        (n, result.sensor_T_C[n][-1], result.steady["sensor_T_C"][n], _h(frac["90"][n]), _h(frac["99"][n]))
-        for n in names
-    )
-    rise += (
-        (
-            "error_um",
-            result.error_um[-1],
-            result.steady["error_um"],
-            _h(frac["90"]["error_um"]),
-            _h(frac["99"]["error_um"]),
-        ),
-    )
-    step = max(1, len(result.times_s) // 24)
+    ends = {n: (v[-1], result.steady["sensor_T_C"][n]) for n, v in result.sensor_T_C.items()}
+    ends["error_um"] = (result.error_um[-1], result.steady["error_um"])
+    rows = tuple((n, end, ss, _h(frac["90"][n]), _h(frac["99"][n])) for n, (end, ss) in ends.items())
+    columns = ("quantity", "at the end", "steady", "90 % of the rise [h]", "99 % of the rise [h]")
+    return Table(columns, rows, "Time to the steady rise")
+
+
+def _samples_table(result, n_rows: int = 24) -> Table:
+    """About ``n_rows`` rows of warmup.csv, times in hours."""
+    step = max(1, len(result.times_s) // n_rows)
     rows = tuple(
         (
             result.times_s[k] / 3600.0,
-            *(result.sensor_T_C[n][k] for n in names),
+            *(v[k] for v in result.sensor_T_C.values()),
             result.error_um[k],
             *(result.preload_N[n][k] for n in NUTS),
         )
         for k in range(0, len(result.times_s), step)
     )
+    return Table(("time [h]", *csv_columns(result)[1:]), rows, "Samples (warmup.csv holds every output step)")
+
+
+def write_warmup_report(folder: Path, result) -> Path:
+    """``report.html`` of the warm-up: the times to the steady rise first, then the curves."""
+    from .engineer import _fig, spec_values
+
+    s, tr = result.spec, result.spec.transient
+    low = lowest_preload(result)
+    values = spec_values(s) + (
+        ("time step [s]", tr.time_step_s),
+        ("lowest preload nut 1 [N]", low["nut1"]["preload_N"]),
+        ("... at [h]", low["nut1"]["time_s"] / 3600.0),
+    )
+    duty = Table(
+        ("segment start [s]", "rpm", "heat pad [W]"),
+        tuple((g.start_s, g.rpm, g.heat_pad_W) for g in s.duty_segments()),
+        "Duty cycle",
+    )
+    text = (
+        f"From the ambient state over {tr.duration_s / 3600.0:g} h, {result.steps} steps of {tr.scheme} "
+        f"({result.backend} model). Film coefficients frozen per duty segment at the steady state of its duty."
+    )
+    figures = (
+        _fig(folder, "warmup_temperatures", "sensor temperatures")
+        + _fig(folder, "warmup_error", "thermal position error of the table")
+        + _fig(folder, "warmup_preload", "preload of each nut")
+    )
     sections = [
-        Section(
-            "Warm-up",
-            paragraphs=(
-                f"From the ambient state over {tr.duration_s / 3600.0:g} h, {result.steps} steps of {tr.scheme} "
-                f"({result.backend} model). Film coefficients frozen per duty segment at the steady state of its duty.",
-            ),
-            values=spec_values(s)
-            + (
-                ("time step [s]", tr.time_step_s),
-                ("lowest preload nut 1 [N]", low["nut1"]["preload_N"]),
-                ("... at [h]", low["nut1"]["time_s"] / 3600.0),
-            ),
-            tables=(
-                Table(
-                    ("quantity", "at the end", "steady", "90 % of the rise [h]", "99 % of the rise [h]"),
-                    rise,
-                    "Time to the steady rise",
-                ),
-                Table(
-                    ("segment start [s]", "rpm", "heat pad [W]"),
-                    tuple((g.start_s, g.rpm, g.heat_pad_W) for g in s.duty_segments()),
-                    "Duty cycle",
-                ),
-            ),
-        ),
-        Section(
-            "Over time",
-            figures=_fig(folder, "warmup_temperatures", "sensor temperatures")
-            + _fig(folder, "warmup_error", "thermal position error of the table")
-            + _fig(folder, "warmup_preload", "preload of each nut"),
-            tables=(
-                Table(
-                    (
-                        "time [h]",
-                        *(pos.sensor_column(n) for n in names),
-                        "error_um",
-                        "preload_nut1_N",
-                        "preload_nut2_N",
-                    ),
-                    rows,
-                    "Samples (warmup.csv holds every output step)",
-                ),
-            ),
-        ),
+        Section("Warm-up", paragraphs=(text,), values=values, tables=(_rise_table(result), duty)),
+        Section("Over time", figures=figures, tables=(_samples_table(result),)),
     ]
     return report_html.write_report(folder / "report.html", f"{s.name}: warm-up", sections, "ballscrew warmup")
 
