@@ -40,21 +40,29 @@ def main(spec_path=ROOT / "examples" / "reference_bench.toml"):
     print(f"1D: {wall1:.1f} s ({', '.join(f'{k} {v:.1f}' for k, v in r1.timings_s.items())})")
     print(f"load average after: {os.getloadavg()}")
     worst = 0.0
+    print(
+        "  sensor       3D reading (reads), its steady value, 90 % of the rise; max |1D - 3D section mean| "
+        "over time; max |1D - 3D reading|"
+    )
     for name in r3.sensor_T_C:
-        d = np.abs(np.interp(r3.times_s, r1.times_s, r1.sensor_T_C[name]) - r3.sensor_T_C[name])
+        one = np.interp(r3.times_s, r1.times_s, r1.sensor_T_C[name])
+        d = np.abs(one - r3.section_mean_T_C[name])
+        dp = np.abs(one - r3.sensor_T_C[name])
         worst = max(worst, float(d.max()))
         t90 = r3.time_to_fraction_s["90"][name]
         print(
-            f"  {name:<12} 3D end {r3.sensor_T_C[name][-1]:7.3f} C (steady {r3.steady['sensor_T_C'][name]:7.3f}), "
-            f"90 % at {'-' if t90 is None else f'{t90 / 3600:.2f} h':>7}; max |1D - 3D| {d.max():.3f} K "
-            f"at {r3.times_s[int(np.argmax(d))] / 3600:.2f} h"
+            f"  {name:<12} {r3.sensor_T_C[name][-1]:7.3f} C ({r3.sensor_reads[name]}), "
+            f"steady {r3.steady['sensor_T_C'][name]:7.3f}, 90 % at {'-' if t90 is None else f'{t90 / 3600:.2f} h':>7}; "
+            f"{d.max():.3f} K at {r3.times_s[int(np.argmax(d))] / 3600:.2f} h; {dp.max():.3f} K"
         )
     e = np.abs(np.interp(r3.times_s, r1.times_s, r1.error_um) - r3.error_um)
     print(
         f"  table error 3D end {r3.error_um[-1]:.2f} um (steady {r3.steady['error_um']:.2f}); "
         f"max |1D - 3D| {e.max():.2f} um"
     )
-    print(f"3D cold within 180 s: {wall3 <= 180.0}; 1D within 0.3 K of 3D at every time: {worst <= 0.3}")
+    print(
+        f"3D cold within 180 s: {wall3 <= 180.0}; 1D within 0.3 K of the 3D section means at every time: {worst <= 0.3}"
+    )
 
 
 if __name__ == "__main__":

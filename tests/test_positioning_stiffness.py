@@ -81,7 +81,8 @@ def test_shifted_nut_pair_moves_nuts_table_and_their_sensors(bench):
     assert s.nut1.x_start_mm == bench.nut1.x_start_mm - 40.0
     assert s.nut2.x_start_mm == bench.nut2.x_start_mm - 40.0
     assert s.table.x_start_mm == bench.table.x_start_mm - 40.0
-    assert s.sensors.displacement_x_mm == bench.sensors.displacement_x_mm - 40.0
+    assert s.sensors.displacement.nut_x_mm == bench.sensors.displacement.nut_x_mm - 40.0
+    assert s.sensors.displacement.screw_x_mm == bench.sensors.displacement.screw_x_mm  # the fixture stays
     for a, b in zip(bench.sensors.temperature, s.sensors.temperature):
         assert b.x_mm == a.x_mm - (40.0 if a.component in pos.MOVING_PARTS else 0.0)
     offsets = pos.stroke_offsets_mm(bench)

@@ -266,18 +266,23 @@ def bench_warmup(tmp_path_factory):
 def test_1d_warmup_stays_within_0p3_K_of_3d_at_every_time(bench_warmup, capsys):
     _, s, r3, r1 = bench_warmup
     np.testing.assert_allclose(r1.times_s, r3.times_s)
-    worst = {n: float(np.max(np.abs(r1.sensor_T_C[n] - r3.sensor_T_C[n]))) for n in r3.sensor_T_C}
+    # like for like: the 1D model's bar temperature against the 3D section mean at each sensor's x
+    worst = {n: float(np.max(np.abs(r1.sensor_T_C[n] - r3.section_mean_T_C[n]))) for n in r3.sensor_T_C}
     with capsys.disabled():
         print(
-            "\nwarm-up 1D vs 3D, largest |dT| per sensor over time: "
+            "\nwarm-up 1D vs 3D section means at the sensors, largest |dT| over time: "
             + ", ".join(f"{n} {d:.3f} K" for n, d in worst.items())
         )
     assert max(worst.values()) < 0.3
+    assert set(r1.sensor_reads.values()) == {"section mean"}
+    assert r3.sensor_reads["table_top"] == "surface point"
+    np.testing.assert_array_equal(r1.sensor_T_C["nut1"], r1.section_mean_T_C["nut1"])
     for n, T in r3.sensor_T_C.items():
         assert T[0] == pytest.approx(s.operation.ambient_C, abs=1e-9)
     k = int(np.flatnonzero(np.isclose(r3.times_s, 1200.0))[0])
-    assert r3.sensor_T_C["nut1"][k] > r3.sensor_T_C["nut1"][-1]  # it cools once the screw stops
-    assert r3.sensor_T_C["nut1"][k] > r3.sensor_T_C["nut1"][k - 1]  # and warmed until then
+    hottest = max(r3.sensor_T_C, key=lambda n: r3.sensor_T_C[n][k])
+    assert r3.sensor_T_C[hottest][k] > r3.sensor_T_C[hottest][-1]  # it cools once the screw stops
+    assert r3.sensor_T_C[hottest][k] > r3.sensor_T_C[hottest][k - 1]  # and warmed until then
 
 
 def test_warmup_files(bench_warmup):

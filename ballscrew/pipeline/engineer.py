@@ -188,9 +188,6 @@ def _stiffness_section(folder: Path, summary: dict, results: dict) -> Section:
 
 
 def _thermal_section(folder: Path, summary: dict, spec, result) -> Section:
-    names = [t.name for t in spec.sensors.temperature]
-    profiles = {c: result.profile(c) for c in result.mesh.part_names}
-    sensors = pos.sensor_temperatures_C(spec, profiles)
     parts = tuple((p, summary["T_mean_C"][p], summary["T_max_C"][p]) for p in summary["T_mean_C"])
     return Section(
         "Temperatures",
@@ -201,7 +198,11 @@ def _thermal_section(folder: Path, summary: dict, spec, result) -> Section:
         ),
         figures=_fig(folder, "temperature_along_axis", "cross-section mean temperature along the axis"),
         tables=(
-            Table(("sensor", "T_C"), tuple((n, sensors[n]) for n in names), "Temperature sensors"),
+            Table(
+                ("sensor", "component", "x_mm", "reads", "T_C"),
+                tuple((r["sensor"], r["component"], r["x_mm"], r["reads"], r["T_C"]) for r in result.sensors),
+                "Temperature sensors",
+            ),
             Table(("part", "T_mean_C", "T_max_C"), parts, "Parts"),
             Table(("source", "W"), tuple(summary["sources_W"].items()), "Heat sources"),
             Table(("face", "W"), tuple(summary["losses_W"].items()), "Heat losses"),

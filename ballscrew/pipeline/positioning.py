@@ -71,8 +71,9 @@ class PositioningResult:
 
 
 def shifted_nut_pair(spec, offset_mm: float):
-    """The spec with the nut pair (nuts, spacer, table, the displacement sensor and the temperature
-    sensors on those parts) moved by ``offset_mm`` along x, validated once."""
+    """The spec with the nut pair (nuts, spacer, table, the displacement sensor's head on nut 1 and
+    the temperature sensors on those parts) moved by ``offset_mm`` along x, validated once.  The
+    displacement sensor's fixture stays where it is mounted on the screw."""
     if offset_mm == 0.0:
         return spec
     data = to_dict(spec)
@@ -80,8 +81,9 @@ def shifted_nut_pair(spec, offset_mm: float):
         if part in data:
             data[part]["x_start_mm"] += offset_mm
     sensors = data.get("sensors", {})
-    if sensors.get("displacement_x_mm") is not None:
-        sensors["displacement_x_mm"] += offset_mm
+    head = sensors.get("displacement", {})
+    if head.get("nut_x_mm") is not None:
+        head["nut_x_mm"] += offset_mm
     for t in sensors.get("temperature", []):
         if t["component"] in MOVING_PARTS:
             t["x_mm"] += offset_mm
@@ -99,9 +101,10 @@ def stroke_offsets_mm(spec, n: int = N_POSITIONS) -> np.ndarray:
     return np.unique(np.concatenate([np.linspace(lo, hi, n), [0.0]]))
 
 
-def sensor_temperatures_C(spec, profiles: dict) -> dict:
-    """Each temperature sensor's reading: the cross-section mean of its component interpolated at
-    its x.  ``profiles``: component -> (x_mm (n,), T_C (n,))."""
+def section_mean_temperatures_C(spec, profiles: dict) -> dict:
+    """The cross-section mean of each temperature sensor's component at its x (what a 1D model
+    gives; a surface-point sensor reads the 3D field, :mod:`ballscrew.pipeline.sensors`).
+    ``profiles``: component -> (x_mm (n,), T_C (n,))."""
     out = {}
     for t in spec.sensors.temperature:
         if t.component not in profiles:
@@ -135,10 +138,15 @@ def _screw_growth(spec, profiles: dict):
     return 1e3 * x, dT[o : o + len(x)], 1e6 * u
 
 
-def positioning_error(spec, profiles: dict, n_positions: int = N_POSITIONS) -> PositioningResult:
+def positioning_error(
+    spec, profiles: dict, n_positions: int = N_POSITIONS, sensor_T_C: dict | None = None
+) -> PositioningResult:
     """The thermal position error of the table along the stroke (module docstring).
 
     ``profiles``: component -> (x_mm, T_C), the steady cross-section means of every part.
+    ``sensor_T_C``: the temperature sensors' readings at the spec's position (None: the section
+    means); with the screw's field fixed and the nut pair's parts carrying theirs, every position
+    reads the same.
     Raises :class:`ballscrew.errors.SolveError` (via the beam) when a position does not converge.
     """
     import beam
@@ -146,7 +154,7 @@ def positioning_error(spec, profiles: dict, n_positions: int = N_POSITIONS) -> P
 
     x_s, dT_s, growth = _screw_growth(spec, profiles)
     offsets = stroke_offsets_mm(spec, n_positions)
-    rows = {"position": [], "error": [], "growth": [], "sensors": []}
+    rows = {"position": [], "error": [], "growth": []}
     for off in offsets:
         s = shifted_nut_pair(spec, float(off))
         s = s.replace(loads=dataclasses.replace(s.loads, force_N=(0.0,)))
@@ -158,15 +166,14 @@ def positioning_error(spec, profiles: dict, n_positions: int = N_POSITIONS) -> P
         rows["position"].append(round(1e3 * lay.load_x_m, 9))  # mm, without the m -> mm round-off
         rows["error"].append(beam.growth.table_error_um(res, lay))
         rows["growth"].append(float(np.interp(centroid_mm, x_s, growth)))
-        moved = {c: (x + (off if c in MOVING_PARTS else 0.0), T) for c, (x, T) in profiles.items()}
-        rows["sensors"].append(sensor_temperatures_C(s, moved))
+    readings = section_mean_temperatures_C(spec, profiles) if sensor_T_C is None else sensor_T_C
     names = [t.name for t in spec.sensors.temperature]
     return PositioningResult(
         offset_mm=np.asarray(offsets, dtype=float),
         position_mm=np.asarray(rows["position"]),
         error_um=np.asarray(rows["error"]),
         screw_growth_um=np.asarray(rows["growth"]),
-        sensor_T_C={n: np.array([r[n] for r in rows["sensors"]]) for n in names},
+        sensor_T_C={n: np.full(len(offsets), float(readings[n])) for n in names},
         screw_x_mm=x_s,
         screw_dT_K=dT_s,
         screw_growth_along_um=growth,

@@ -61,6 +61,9 @@ class WarmupResult:
     steady : dict, the steady state of the last segment's duty: ``sensor_T_C``, ``error_um``,
         ``preload_N`` (what the warm-up heads for)
     time_to_fraction_s : dict "90" / "99" -> dict sensor (and "error_um") -> s or None
+    section_mean_T_C : dict sensor -> ndarray (k,), the cross-section mean of the sensor's part at
+        its x (what the 1D model gives; the like-for-like comparison of the backends)
+    sensor_reads : dict sensor -> "surface point" (the 3D field at the point) or "section mean"
     snapshots : tuple of (t_s, T_C (N,)) of the 3D field
     mesh : the TetMesh (3D) or None
     steps : int, time steps taken
@@ -75,6 +78,8 @@ class WarmupResult:
     preload_N: dict
     steady: dict
     time_to_fraction_s: dict
+    section_mean_T_C: dict = field(default_factory=dict)
+    sensor_reads: dict = field(default_factory=dict)
     snapshots: tuple = ()
     mesh: object = None
     steps: int = 0
@@ -105,15 +110,19 @@ class _BeamReader:
         self.spec = spec.replace(loads=dataclasses.replace(spec.loads, force_N=(0.0,)))
         self.layout = beam.layout(self.spec)
 
-    def read(self, profiles: dict) -> dict:
+    def read(self, profiles: dict, sensors: dict | None = None) -> dict:
+        """``profiles``: component -> (x_mm, T_C) section means; ``sensors``: the temperature
+        sensors' readings (None: the section means, what the 1D model gives)."""
         import beam
 
         temps = {c: np.interp(1e3 * x, *profiles[c]) for c, x in self.layout.nodes_x_m.items()}
         r = beam.solve(self.spec, temps, layout=self.layout)
         if not r.converged:
             raise StageError("beam", f"warm-up state did not converge at {r.failed_step}: {r.message}")
+        means = pos.section_mean_temperatures_C(self.spec, profiles)
         return {
-            "sensors": pos.sensor_temperatures_C(self.spec, profiles),
+            "sensors": means if sensors is None else sensors,
+            "section_mean": means,
             "error_um": beam.growth.table_error_um(r, self.layout),
             "preload_N": {n: float(r.preload_N[n]["after"]) for n in ("nut1", "nut2")},
         }
@@ -177,13 +186,28 @@ def _stages_3d(s, mesh, problems) -> list:
     return stages
 
 
-def _profiles_of(cuts, T_C) -> dict:
-    """component -> (x_mm, T_mean_C) of a 3D field, by the precomputed plane cuts."""
-    red = cuts.reduce(T_C)
-    return {c: (1e3 * np.asarray(red.component(c).x_m), np.asarray(red.component(c).T_mean_C)) for c in red.components}
+class _FieldReader:
+    """A 3D field read as the spec's sensors read it: reduced by the plane cuts (made once) for
+    the beam, the surface-point sensors by their probe (built once)."""
+
+    def __init__(self, s, mesh, cuts, beam_reader: _BeamReader):
+        from .sensors import sensor_probe
+
+        self.s, self.mesh, self.cuts, self.beam = s, mesh, cuts, beam_reader
+        self.probe = sensor_probe(s, mesh)
+
+    def read(self, T_C: np.ndarray) -> dict:
+        from .sensors import read_temperatures
+
+        red = self.cuts.reduce(T_C)
+        profiles = {
+            c: (1e3 * np.asarray(red.component(c).x_m), np.asarray(red.component(c).T_mean_C)) for c in red.components
+        }
+        rows = read_temperatures(self.s, self.mesh, T_C, red, self.probe)
+        return self.beam.read(profiles, {r["sensor"]: r["T_C"] for r in rows})
 
 
-def _march_3d(s, mesh, stages, cuts, reader):
+def _march_3d(s, mesh, stages, reader: _FieldReader):
     """(output times, readings, snapshots, steps) of the 3D warm-up."""
     from ballscrew.physics import timestep
     from fem3d.capacity import capacity_matrix, rho_c_per_tet
@@ -200,7 +224,7 @@ def _march_3d(s, mesh, stages, cuts, reader):
             snaps.append((float(t), air + theta))
         if out_due.due(t) or last:
             times.append(float(t))
-            readings.append(reader.read(_profiles_of(cuts, air + theta)))
+            readings.append(reader.read(air + theta))
 
     C = capacity_matrix(mesh, rho_c_per_tet(s, mesh))
     res = timestep.march(C, stages, np.zeros(mesh.n_nodes), tr.time_step_s, tr.scheme, observe, amg_factorize())
@@ -215,19 +239,20 @@ def _warmup_3d(s, cache, force, clock, scratch: Path):
     hits: dict = {}
     mesh, _, _ = _stage_mesh(s, cache, force, clock, hits, scratch)
     with clock.stage("beam"):
-        reader = _wrap("beam", _BeamReader, s)
-        F_n = _wrap("beam", preload_normal_load_N, s, reader.layout)
+        beam_reader = _wrap("beam", _BeamReader, s)
+        F_n = _wrap("beam", preload_normal_load_N, s, beam_reader.layout)
     with clock.stage("thermal"):
         problems = _segment_problems(s, mesh, F_n, cache, force, hits)
     with clock.stage("reduce"):
-        nodes = reduction_nodes_m(s, reader.layout, mesh.part_names)
+        nodes = reduction_nodes_m(s, beam_reader.layout, mesh.part_names)
         cuts = _wrap("reduce", cut_planes, mesh.points_m, mesh.tets, mesh.tet_part, mesh.part_names, nodes)
+        reader = _wrap("reduce", _FieldReader, s, mesh, cuts, beam_reader)
     with clock.stage("transient"):
         stages = _wrap("transient", _stages_3d, s, mesh, problems)
-        times, readings, snaps, steps = _wrap("transient", _march_3d, s, mesh, stages, cuts, reader)
+        times, readings, snaps, steps = _wrap("transient", _march_3d, s, mesh, stages, reader)
         T_end = problems[-1][1]
         T_end = np.full(mesh.n_nodes, s.operation.ambient_C) if T_end is None else T_end
-        steady = reader.read(_profiles_of(cuts, T_end))
+        steady = reader.read(T_end)
     return times, readings, snaps, steps, steady, mesh
 
 
@@ -253,6 +278,10 @@ def _warmup_1d(s, clock):
 def _assemble(s, backend, times, readings, snaps, steps, steady, mesh, timings) -> WarmupResult:
     names = [t.name for t in s.sensors.temperature]
     sensors = {n: np.array([r["sensors"][n] for r in readings]) for n in names}
+    means = {n: np.array([r["section_mean"][n] for r in readings]) for n in names}
+    reads = {
+        t.name: ("surface point" if t.is_point and backend == "3d" else "section mean") for t in s.sensors.temperature
+    }
     error = np.array([r["error_um"] for r in readings])
     preload = {nut: np.array([r["preload_N"][nut] for r in readings]) for nut in ("nut1", "nut2")}
     frac = {}
@@ -261,7 +290,9 @@ def _assemble(s, backend, times, readings, snaps, steps, steady, mesh, timings) 
         frac[key] = {n: time_to_fraction_s(times, sensors[n], sensors[n][0], steady["sensors"][n], f) for n in names}
         frac[key]["error_um"] = time_to_fraction_s(times, error, error[0], steady["error_um"], f)
     steady_out = {"sensor_T_C": steady["sensors"], "error_um": steady["error_um"], "preload_N": steady["preload_N"]}
-    return WarmupResult(s, backend, times, sensors, error, preload, steady_out, frac, snaps, mesh, steps, timings)
+    return WarmupResult(
+        s, backend, times, sensors, error, preload, steady_out, frac, means, reads, snaps, mesh, steps, timings
+    )
 
 
 def warmup(spec, out=None, *, backend: str = "3d", cache_dir="default", force: bool = False, progress=None):

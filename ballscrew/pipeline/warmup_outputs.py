@@ -107,6 +107,7 @@ def summary(result) -> dict:
     return {
         "spec": s.name,
         "backend": result.backend,
+        "sensor_reads": result.sensor_reads,
         "ambient_C": s.operation.ambient_C,
         "transient": {
             "duration_s": tr.duration_s,
