@@ -12,6 +12,7 @@ smoothed-aggregation CG of :mod:`fem3d.linsolve`, warm-started from the scheme's
 
 from __future__ import annotations
 
+import inspect
 import logging
 from dataclasses import dataclass
 
@@ -45,9 +46,19 @@ def frozen_system(mesh: TetMesh, prob: ThermalProblem, state_T_C: np.ndarray) ->
     and the load of the problem's own source powers."""
     op = _Operator(mesh, prob)
     h_conv, h_rad = op.film_coefficients(np.asarray(state_T_C, dtype=float))
-    A = (op.K + op.robin([c + r for c, r in zip(h_conv, h_rad)])).tocsr()
+    h_tot = [np.asarray(c, dtype=float) + r for c, r in zip(h_conv, h_rad)]  # per triangle
+    A = (op.K + _robin(op, h_tot)).tocsr()
     powers = {s.name: s.power_W for s in op.sources if op.unit_loads[s.name] is not None}
     return FrozenSystem(A, op.load(powers), powers)
+
+
+def _robin(op, h_per_triangle: list) -> sp.csr_matrix:
+    """The Robin matrix of an h per triangle through the operator's own assembly: ``robin(h)``
+    here; ``robin(h_uniform, h_per_triangle)`` in the scikit-fem port (branch skfem), where a
+    uniform part of 0 leaves the per-triangle values, as its ``unit_responses`` does."""
+    if len(inspect.signature(op.robin).parameters) >= 2:
+        return op.robin([0.0] * len(h_per_triangle), h_per_triangle)
+    return op.robin(h_per_triangle)
 
 
 def amg_factorize(rtol: float = STEP_RTOL):

@@ -187,7 +187,7 @@ def _stiffness_section(folder: Path, summary: dict, results: dict) -> Section:
     )
 
 
-def _thermal_section(folder: Path, summary: dict, spec, result) -> Section:
+def _thermal_section(folder: Path, summary: dict, result) -> Section:
     parts = tuple((p, summary["T_mean_C"][p], summary["T_max_C"][p]) for p in summary["T_mean_C"])
     return Section(
         "Temperatures",
@@ -250,7 +250,7 @@ def write_run_report(folder: Path, result) -> Path:
     sections = [Section("Key results", values=key_results(summ)), Section("Spec", values=spec_values(s))]
     if result.positioning is not None:
         sections.append(_positioning_section(folder, summ, result.positioning))
-    sections.append(_thermal_section(folder, summ, s, result))
+    sections.append(_thermal_section(folder, summ, result))
     sections.append(_stiffness_section(folder, summ, result.beam))
     sections.append(Section("Ball loads", figures=_fig(folder, "ball_loads", "ball normal loads at the largest load")))
     view = folder / "temperature_3d.png"
