@@ -180,7 +180,8 @@ def part_network(
         a, b = rng[p]
         x = grid[(grid >= a - 1e-9) & (grid <= b + 1e-9)]
         A, D = _section_m(spec, p, x)
-        bars[p] = Bar(p, x, A, spec.material_of(p).thermal_conductivity_W_per_mK)
+        mat = spec.material_of(p)
+        bars[p] = Bar(p, x, A, mat.thermal_conductivity_W_per_mK, mat.density_kg_per_m3 * mat.specific_heat_J_per_kgK)
         D_out[p] = D
     k = {p: bars[p].k_W_per_mK for p in parts}
 
@@ -413,33 +414,50 @@ def solve(
         nut_table_conductance_factor=nut_table_conductance_factor,
         convection_factor=convection_factor,
     )
-    powers = fsrc.heat_sources_W(spec, ball_normal_load_N) if sources_W is None else dict(sources_W)
-    share = fsrc.friction_heat_W(spec, ball_normal_load_N)[1] if spec.operation.rpm > 0 else None
     res = solve_network(
         list(net.bars.values()),
         net.faces,
         net.links,
-        _line_sources(spec, net, powers, share),
+        duty_sources(spec, net, ball_normal_load_N, sources_W),
         T_air_C=T_air,
-        h_rad=lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air),
+        h_rad=radiation_h(T_air),
         tol_K=spec.thermal.tolerance_K,
         max_iterations=spec.thermal.max_iterations,
     )
-    fields, temps = {}, {}
-    for p in net.bars:
-        x_p, T_p = res.x_m[p], res.T_C[p]
-        if p in lay.nodes_x_m:
-            xl = lay.nodes_x_m[p]
-            fields[p] = (xl, np.interp(xl, x_p, T_p))
-        else:
-            fields[p] = (x_p, T_p)
-        temps[p] = fields[p][1]
+    fields = layout_fields(lay, res.x_m, res.T_C)
+    temps = {p: f[1] for p, f in fields.items()}
     balance = {"sources_W": res.sources_W, "losses_W": res.losses_W, "relative_mismatch": res.relative_mismatch}
     if not res.converged:
         log.warning(
             "1D thermal: h fixed point not converged after %d iterations (change %.3g K)", res.iterations, res.change_K
         )
     return Thermal1DResult(res.converged, res.iterations, res.change_K, fields, temps, balance)
+
+
+def radiation_h(T_air_C: float):
+    """Linearised radiation h(T) for emissivity 1 against the air at ``T_air_C`` (the faces scale it)."""
+    return lambda T: conv.h_radiation_W_per_m2K(1.0, T, T_air_C)
+
+
+def layout_fields(lay: BeamLayout, x_m: dict, T_C: dict) -> dict:
+    """part -> (x_m, T_C): beam components interpolated at the layout's nodes, other parts on
+    their own bar nodes."""
+    fields = {}
+    for p in x_m:
+        if p in lay.nodes_x_m:
+            xl = lay.nodes_x_m[p]
+            fields[p] = (xl, np.interp(xl, x_m[p], T_C[p]))
+        else:
+            fields[p] = (x_m[p], T_C[p])
+    return fields
+
+
+def duty_sources(spec, net: PartNetwork, ball_normal_load_N=None, sources_W: dict | None = None) -> list:
+    """The named sources of :func:`ballscrew.physics.friction.heat_sources_W` (the spec's operating
+    point, eqs. 3.4-3.6) on the network's bars, or the powers ``sources_W``."""
+    powers = fsrc.heat_sources_W(spec, ball_normal_load_N) if sources_W is None else dict(sources_W)
+    share = fsrc.friction_heat_W(spec, ball_normal_load_N)[1] if spec.operation.rpm > 0 else None
+    return _line_sources(spec, net, powers, share)
 
 
 @dataclass(frozen=True)
@@ -463,14 +481,7 @@ class Thermal1DResponses:
         """part -> (x_m, T_C): beam components at the layout nodes, other parts at their bar nodes."""
         names = self.responses.names
         T = self.responses.field({n: P for n, P in sources_W.items() if n in names and P != 0.0}, air_C)
-        out = {}
-        for p, x in self.x_m.items():
-            if p in self.layout.nodes_x_m:
-                xl = self.layout.nodes_x_m[p]
-                out[p] = (xl, np.interp(xl, x, T[p]))
-            else:
-                out[p] = (x, T[p])
-        return out
+        return layout_fields(self.layout, self.x_m, T)
 
 
 def unit_responses(
@@ -502,7 +513,7 @@ def unit_responses(
         x_state, T_state = state.fields[p]
         T[asm.bar_dofs(p)] = np.interp(net.bars[p].x_m, x_state, T_state)
     T_air = spec.operation.ambient_C
-    lin = linear_operator(asm, state_C=T, h_rad=lambda Ts: conv.h_radiation_W_per_m2K(1.0, Ts, T_air))
+    lin = linear_operator(asm, state_C=T, h_rad=radiation_h(T_air))
     share = fsrc.friction_heat_W(spec)[1] if spec.operation.rpm > 0 else None
     unit = _line_sources(spec, net, {n: 1.0 for n in fsrc.SOURCE_NAMES if n in net.places}, share)
     return Thermal1DResponses(

@@ -48,6 +48,7 @@ class RunResult:
     timings_s: dict = field(default_factory=dict)
     cache_hits: dict = field(default_factory=dict)
     out: Path | None = None
+    positioning: object = None  # positioning.PositioningResult: the table's thermal error over the stroke
     sensors: list = field(default_factory=list)  # rows of sensor_temperatures.csv
 
     def profile(self, component: str):
@@ -344,9 +345,19 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
                 raise StageError("beam", f"thermal solve did not converge at {th.failed_step}: {th.message}")
         results["thermal"] = th
 
+    from . import engineer, positioning
+
+    with clock.stage("positioning"):
+        profiles = {c: np.asarray(reduced.component(c).x_m) * 1e3 for c in mesh.part_names}
+        profiles = {c: (x, np.asarray(reduced.component(c).T_mean_C)) for c, x in profiles.items()}
+        readings_T = {r["sensor"]: r["T_C"] for r in readings}
+        pos = _wrap("positioning", positioning.positioning_error, s, profiles, sensor_T_C=readings_T)
     summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
+    summary.update(engineer.extras(s, results, pos))
     summary["sensors"] = sensor_summary(s, results, readings)
-    result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits, sensors=readings)
+    result = RunResult(
+        s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits, positioning=pos, sensors=readings
+    )
     if out is not None:
         with atomic_output_dir(out) as tmp:
             with clock.stage("outputs"):
@@ -364,7 +375,8 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     import beam
     from fem3d import vtk as fvtk
 
-    from . import plots
+    from . import engineer, plots
+    from .beam_vtu import write_beam_vtu
 
     s = result.spec
     shutil.copyfile(step_path, folder / "assembly.step")
@@ -375,7 +387,7 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     write_json(folder / "heat_balance.json", hb)
     result.reduced.to_csv(folder / "reduced_temperatures.csv")
     write_sensor_csv(folder / "sensor_temperatures.csv", result.sensors)
-    result.reduced.write_vtu(folder / "beam.vtu")
+    write_beam_vtu(folder / "beam.vtu", s, result.reduced, result.beam)
     beam.write_load_displacement_csv(folder / "load_displacement.csv", result.beam)
     beam.write_stiffness_csv(folder / "stiffness.csv", result.beam)
     beam.write_ball_loads_csv(folder / "ball_loads.csv", result.beam)
@@ -400,3 +412,5 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     plots.plot_ball_loads(folder / "ball_loads.png", loads, float(F[i]), title=f"{s.name}: ball normal loads")
     if render:
         plots.render_temperature(folder / "temperature_3d.png", folder / "temperature.vtu")
+    engineer.write_files(folder, s, result.beam, result.positioning)
+    engineer.write_run_report(folder, result)

@@ -3,24 +3,24 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 
 def _progress_printer(stream=None):
-    """Stage lines on a terminal; silent in CI and when stderr is not a terminal."""
+    """One line per finished stage on stderr (the stage, its time); on a terminal the line shows
+    the running stage first and is completed in place."""
     stream = sys.stderr if stream is None else stream
-    if os.environ.get("CI") or not stream.isatty():
-        return None
+    tty = bool(getattr(stream, "isatty", lambda: False)())
 
     def show(stage, status, seconds):
         if status == "start":
-            stream.write(f"  {stage:<8} ...")
-            stream.flush()
-        else:
-            stream.write(f"\r  {stage:<8} {seconds:7.2f} s\n")
-            stream.flush()
+            if tty:
+                stream.write(f"  {stage:<12} ...")
+                stream.flush()
+            return
+        stream.write(f"{chr(13) if tty else ''}  {stage:<12} {seconds:7.2f} s\n")
+        stream.flush()
 
     return show
 
@@ -37,6 +37,8 @@ def _cmd_run(args) -> int:
         f"wrote {args.out}: heat input {s['heat_input_W']:.2f} W, "
         f"T_max nut1 {s['T_max_C']['nut1']:.2f} C, screw {s['T_max_C']['screw']:.2f} C; "
         f"preload nut1 {s['preload_N'].get('nut1', {}).get('thermal', float('nan')):.0f} N after the thermal load; "
+        f"table thermal error {s['positioning']['error_at_spec_position_um']:.1f} um at the nut position "
+        f"({s['positioning']['error_range_um'][0]:.1f}..{s['positioning']['error_range_um'][1]:.1f} over the stroke); "
         f"{sum(result.timings_s.values()):.1f} s"
     )
     return 0

@@ -19,21 +19,32 @@ COLUMNS = ("sensor", "component", "x_mm", "y_mm", "z_mm", "reads", "T_C")
 POINT, SECTION_MEAN = "surface point", "section mean"
 
 
-def read_temperatures(spec, mesh, T_C: np.ndarray, reduced) -> list[dict]:
-    """One row per temperature sensor of the spec (COLUMNS), in the spec's order."""
+def sensor_probe(spec, mesh):
+    """The point probe of the spec's surface-point sensors on ``mesh`` (None without any), built
+    once for many fields (a transient's steps)."""
     from fem3d.probe import probe
 
+    at_points = [s for s in spec.sensors.temperature if sensor_point_mm(spec, s) is not None]
+    if not at_points:
+        return None
+    return probe(
+        mesh,
+        1e-3 * np.array([sensor_point_mm(spec, s) for s in at_points]),
+        [s.component for s in at_points],
+        names=[f"sensors.temperature '{s.name}'" for s in at_points],
+    )
+
+
+def read_temperatures(spec, mesh, T_C: np.ndarray, reduced, point_probe=None) -> list[dict]:
+    """One row per temperature sensor of the spec (COLUMNS), in the spec's order.
+
+    ``point_probe``: from :func:`sensor_probe` (built here when None)."""
     sensors = spec.sensors.temperature
     points = {s.name: sensor_point_mm(spec, s) for s in sensors}
     at_points = [s for s in sensors if points[s.name] is not None]
     values = {}
     if at_points:
-        pr = probe(
-            mesh,
-            1e-3 * np.array([points[s.name] for s in at_points]),
-            [s.component for s in at_points],
-            names=[f"sensors.temperature '{s.name}'" for s in at_points],
-        )
+        pr = sensor_probe(spec, mesh) if point_probe is None else point_probe
         values = dict(zip([s.name for s in at_points], pr.values(T_C)))
     rows = []
     for s in sensors:

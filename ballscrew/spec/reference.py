@@ -17,12 +17,15 @@ from .model import Spec
 UNITS = {
     "_mm": "mm", "_m": "m", "_N": "N", "_um": "um", "_W": "W", "_C": "C", "_K": "K", "_deg": "deg",
     "_GPa": "GPa", "_W_per_mK": "W/(m K)", "_W_per_m2K": "W/(m2 K)", "_per_K": "1/K", "_kg_per_m3": "kg/m3",
-    "_J_per_kgK": "J/(kg K)", "_m2_per_s": "m2/s", "_N_per_um": "N/um", "_Nm": "N m",
+    "_J_per_kgK": "J/(kg K)", "_m2_per_s": "m2/s", "_N_per_um": "N/um", "_Nm": "N m", "_s": "s",
 }  # fmt: skip
+NAMED_UNITS = {"rpm": "1/min"}
 TITLES = {"materials": "materials.NAME", "temperature": "sensors.temperature"}
 
 
 def _unit(name: str) -> str:
+    if name in NAMED_UNITS:
+        return NAMED_UNITS[name]
     hits = [u for suffix, u in UNITS.items() if name.endswith(suffix)]
     return max(hits, key=len) if hits else "-"
 
