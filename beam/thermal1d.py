@@ -334,8 +334,10 @@ def part_network(
     places["screw_zones"] = ("screw", band[0], band[1])
     if spec.table is not None:
         places["heat_pad"] = ("table", rng["table"][0], rng["table"][1])
-    a, b = rng["table"] if spec.table is not None else 1e-3 * np.asarray(spec.nut1.body_range_mm)
-    places["table_heat"] = ("nut1", a, b)
+    # heat from the support structure enters the table (nut 1 itself without one)
+    places["table_heat"] = (
+        ("table", *rng["table"]) if spec.table is not None else ("nut1", *(1e-3 * np.asarray(spec.nut1.body_range_mm)))
+    )
     xs = bars["screw"].x_m
     seats = {
         "bearing_fixed": (0.0, 1e-3 * spec.seat_fixed_end_mm),
@@ -491,11 +493,13 @@ def unit_responses(
     nut_screw_conductance_factor: float = 1.0,
     nut_table_conductance_factor: float = 1.0,
     convection_factor: float = 1.0,
+    state_sources_W: dict | None = None,
 ) -> Thermal1DResponses:
     """Unit responses of every named source of :data:`ballscrew.physics.friction.SOURCE_NAMES`
-    with h frozen at the spec's own operating point (solved with the given operator factors), as
-    the 3D model's :func:`fem3d.thermal.unit_responses`: exact at that point, the linearisation
-    about it elsewhere."""
+    with h frozen at a solved state (the spec's own operating point, or the powers
+    ``state_sources_W``; solved with the given operator factors), as the 3D model's
+    :func:`fem3d.thermal.unit_responses`: T = T_air + sum_s P_s u_s, exact at the air and at that
+    state, the chord between and beyond."""
     from .network1d import assemble, linear_operator
     from .network1d import unit_responses as network_responses
 
@@ -505,7 +509,7 @@ def unit_responses(
         nut_table_conductance_factor=nut_table_conductance_factor,
         convection_factor=convection_factor,
     )
-    state = solve(spec, lay, **factors)
+    state = solve(spec, lay, sources_W=state_sources_W, **factors)
     net = part_network(spec, _grid(spec, lay), **factors)
     asm = assemble(list(net.bars.values()), net.faces, net.links)
     T = np.empty(asm.n)

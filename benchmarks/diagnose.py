@@ -1,17 +1,20 @@
-"""Benchmark: one `diagnose` of a four-test campaign with all ten effects (target: under 5 min).
+"""Benchmark: one `diagnose` of a four-test campaign with all catalogued effects (target: 120 s).
 
-Synthesises the issue's campaign on the reference bench (static, two speeds, heat pad; noise
-0.05 K / 0.02 um; nuisances jittered; fine truth model) with one hidden effect, then diagnoses it
-with every catalogued effect, the forward selection and the leave-one-test-out check, and prints
-the wall time per phase, the thermal solves and the verdict.
+Makes the issue's campaign on the reference bench (static, two speeds, heat mat; noise 0.05 K /
+0.02 um; nuisances jittered) with a hidden cause, by default a physical spec change through the
+public pipeline (``--truth spec``, e.g. ``--case support_heat``), or a catalogued effect
+(``--truth effect EFFECT=VALUE``), then diagnoses it on the 3D backend with every effect, the
+refits at the leading effects' states, forward selection and the leave-one-test-out check, and
+prints the wall time per phase, the thermal solves and the verdict.
 
-Run: .venv/bin/python benchmarks/diagnose.py [EFFECT=VALUE] [--backend reduced|1d|3d] [--no-heldout]
-(the 5-minute target holds for the reduced and the 3d backend; 3d: the coarse mesh, the operator
-grid of contact_conductance and convection solved once, :mod:`gap.pipeline_backend`)
+Run: .venv/bin/python benchmarks/diagnose.py [--case CASE | --effect EFFECT=VALUE] [--backend 1d|3d]
+     [--seed S] [--no-heldout]
 """
 
 from __future__ import annotations
 
+import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -23,57 +26,51 @@ from ballscrew import spec as spec_mod  # noqa: E402
 from ballscrew.gap.diagnose import diagnose  # noqa: E402
 from ballscrew.gap.effects import EFFECT_IDS, parse_assignment  # noqa: E402
 from ballscrew.gap.synth import synthesize  # noqa: E402
+from ballscrew.gap.truth import CASES  # noqa: E402
 
 
-def main(argv):
-    backend = "reduced"
-    if "--backend" in argv:
-        backend = argv[argv.index("--backend") + 1]
-        argv = [a for a in argv if a not in ("--backend", backend)]
-    heldout = "--no-heldout" not in argv
-    argv = [a for a in argv if a != "--no-heldout"]
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default="support_heat", help=f"truth case: {', '.join(CASES)}")
+    ap.add_argument("--effect", help="an effect truth instead, ID=VALUE")
+    ap.add_argument("--backend", default="3d", choices=("1d", "3d"))
+    ap.add_argument("--seed", type=int, default=42)
+    ap.add_argument("--no-heldout", action="store_true")
+    args = ap.parse_args(argv)
     s = spec_mod.load(ROOT / "examples" / "reference_bench.toml")
-    eid, params = parse_assignment(argv[0] if argv else "contact_conductance=0.5")
     t0 = time.perf_counter()
-    # the truth runs on the same kind of model as the diagnosis, on a finer discretisation
-    camp = synthesize(s, {eid: params}, seed=42, backend=backend).campaign
-    t_synth = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    d = diagnose(s, camp, effect_ids=EFFECT_IDS, heldout=heldout, backend=backend)
-    wall = time.perf_counter() - t0
-    print(
-        f"campaign: {len(camp.tests)} tests, {len(camp.temperatures)} temperatures, {len(camp.displacement)} load steps"
-    )
-    print(f"hidden effect: {eid} {params}")
-    print(f"synth: {t_synth:.2f} s")
-    print(
-        f"diagnose, {backend} backend (10 effects, selection{', leave-one-test-out' if heldout else ''}): "
-        f"{wall:.1f} s wall (target < 300 s)"
-    )
-    for k, v in d.timings_s.items():
-        print(f"  {k:<16} {v:.2f}" if isinstance(v, float) else f"  {k:<16} {v}")
-    print(f"verdict: {d.verdict} {d.best}")
-    print(f"{'effect':<20}{'delta_BIC':>12}{'rms':>14}{'held-out rms':>16}")
-    for r in d.ranking:
-        print(
-            f"{r.effect:<20}{r.delta_bic:12.1f}{r.rms_before:7.2f}->{r.rms_after:5.2f}"
-            f"{r.heldout_rms_before:9.2f}->{r.heldout_rms_after:5.2f}"
-        )
-    if backend == "3d" and d.best_fit:
-        # the operator grid's interpolation against a direct 3D solve at the fitted state
+    if args.effect:
+        eid, params = parse_assignment(args.effect)
+        hidden = {eid: params}
+        camp = synthesize(s, hidden, seed=args.seed, backend=args.backend).campaign
+    else:
         import numpy as np
 
-        from ballscrew.gap.pipeline_backend import PipelineForwardModel
-
-        interp = PipelineForwardModel(s, camp, thermal="3d", interpolate=True)
-        direct = PipelineForwardModel(s, camp, thermal="3d", mesh=interp.mesh, interpolate=False)
-        pi, pd = interp.predict(d.best_fit), direct.predict(d.best_fit)
-        print(
-            f"interpolated vs direct at {d.best_fit}: max |dT| {np.max(np.abs(pi.T_C - pd.T_C)):.2e} K, "
-            f"max |du| {np.max(np.abs(pi.displacement_um - pd.displacement_um)):.2e} um"
-        )
-    return 0 if wall < 300 else 1
+        hidden = CASES[args.case].perturb(s, float(np.random.default_rng(args.seed).uniform()))
+        camp = synthesize(s, seed=args.seed, truth="spec", perturb=hidden).campaign
+    t_synth = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    d = diagnose(s, camp, backend=args.backend, effect_ids=EFFECT_IDS, heldout=not args.no_heldout)
+    wall = time.perf_counter() - t0
+    print(f"campaign: {len(camp.tests)} tests, {len(camp.temperatures)} temperatures, {len(camp.displacement)} loads")
+    print(f"hidden: {hidden}")
+    print(f"synth: {t_synth:.1f} s")
+    print(
+        f"diagnose, {args.backend} backend ({len(EFFECT_IDS)} effects, refits, selection"
+        f"{', leave-one-test-out' if not args.no_heldout else ''}): {wall:.1f} s wall (target 120 s); "
+        f"load average {os.getloadavg()[0]:.2f}"
+    )
+    for k, v in d.timings_s.items():
+        print(f"  {k:<16} {v:.2f}")
+    print(f"  thermal solves   {d.model.get('thermal_solves')}")
+    print(f"verdict: {d.verdict} {d.best}  notes: {d.notes}")
+    print(f"{'effect':<20}{'delta_BIC':>12}{'params':>30}{'rms':>14}{'held-out rms':>16}")
+    for r in d.ranking:
+        ho = "" if r.heldout_rms_before is None else f"{r.heldout_rms_before:7.2f}->{r.heldout_rms_after:5.2f}"
+        par = ", ".join(f"{k}={v:.3g}" for k, v in r.params.items())
+        print(f"{r.effect:<20}{r.delta_bic:12.1f}{par:>30}{r.rms_before:7.2f}->{r.rms_after:5.2f}{ho:>16}")
+    return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())

@@ -240,9 +240,9 @@ def source_roles(mesh: TetMesh) -> dict[str, str | None]:
     """Where each named source of :data:`ballscrew.physics.friction.SOURCE_NAMES` enters the mesh.
 
     The friction heat on the nut bores and the screw's working band, the bearings' heat at their
-    seats (the housing side of the pair), the heat mat on the table's top face, the heat through
-    the table into nut 1 on their interface (nut 1's outer face without a table).  None: the
-    assembly has no such place.
+    seats (the housing side of the pair), the heat mat on the table's top face, the unmodelled heat
+    that enters the table from the support structure and reaches nut 1 through it on the table's
+    top face too (nut 1's outer face without a table).  None: the assembly has no such place.
     """
     return {
         "nut1_raceway": _first_role(mesh, "nut1_bore"),
@@ -252,7 +252,7 @@ def source_roles(mesh: TetMesh) -> dict[str, str | None]:
         "bearing_fixed": _first_role(mesh, "bearing_fixed__screw", "screw__bearing_fixed"),
         "bearing_floating": _first_role(mesh, "bearing_floating__screw", "screw__bearing_floating"),
         "heat_pad": _first_role(mesh, "table_top"),
-        "table_heat": _first_role(mesh, "nut1__table", "table__nut1", "nut1_air"),
+        "table_heat": _first_role(mesh, "table_top", "nut1_air"),
     }
 
 

@@ -187,9 +187,8 @@ def _refine(P: FitProblem, F: _Fitter, singles: dict, order: list, chi2_0: float
     for e in [e for e in order[:REFINE_TOP] if chi2_0 - singles[e][1].bic >= threshold]:
         for _ in range(REFINE_ROUNDS):
             state = to_effects(*_pair(singles, e))
-            lin = state if e in SOURCE_EFFECTS else None
-            with P.fm.linearised(lin):
-                covs[e] = P.nuisance_columns(state)
+            covs[e] = P.nuisance_columns(state)  # model and variants alike linearised: their difference
+            with P.fm.linearised(state if e in SOURCE_EFFECTS else None):
                 singles[e] = F.fit([e], x0=singles[e][1].x, Jn=covs[e])
         states[e] = to_effects(*_pair(singles, e)) if e in SOURCE_EFFECTS else None
         log.info("%s refitted at its own state: %s", e, to_effects(*_pair(singles, e)))

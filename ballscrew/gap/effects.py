@@ -100,7 +100,7 @@ CATALOGUE: dict[str, Effect] = {
             40.0,
             0.0,
             2.0,
-            "an unmodelled heat flow enters nut 1 through the table and the support structure",
+            "an unmodelled heat flow enters the table from the support structure and reaches nut 1 through it",
         ),
         _e(
             "bearing_heat",

@@ -120,7 +120,7 @@ class ForwardModel:
             self.thermal_model = thermal_model
             self.mesh = getattr(thermal_model, "mesh", None)
         elif thermal == "1d":
-            self.thermal_model = Thermal1D(self._specs, self._layouts, campaign)
+            self.thermal_model = Thermal1D(self.spec, self._specs, self._layouts, campaign)
         else:
             if any(t.nut_position_mm is not None for t in campaign.tests):
                 raise InputError("3d backend: tests with nut_position_mm need one mesh per position; use '1d'")

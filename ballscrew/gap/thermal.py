@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ballscrew.errors import InputError, SolveError
-from ballscrew.physics.friction import SOURCE_NAMES
+from ballscrew.physics.friction import SOURCE_NAMES, heat_sources_W
 
 from . import effects as fx
 from .effects import EffectInputs
@@ -67,6 +67,19 @@ class TestTemperatures:
         )
 
 
+def reference_powers(spec) -> dict:
+    """The state a test without heat of its own is linearised about: the spec's own operating
+    point (its friction heat), else 10 W on the screw's band.
+
+    At the air temperature free convection has h -> 0 and dh/dT unbounded (h ~ dT^(1/4)), so the
+    tangent there is no guide; the chord to a state with a few kelvin of rise is (film
+    coefficients frozen there, exact at the air and at that state)."""
+    from ballscrew.physics.friction import heat_sources_W
+
+    P = heat_sources_W(spec)
+    return P if any(v > 0 for v in P.values()) else {"screw_band": 10.0}
+
+
 def operator_grid(effect_id: str, per_side: int = GRID_PER_SIDE) -> np.ndarray:
     """Factors at which the reduced responses of an operator effect are tabulated, (2 per_side + 1,).
 
@@ -88,8 +101,8 @@ class Thermal1D:
     name = "1d"
     reads_points = False
 
-    def __init__(self, specs: dict, layouts: dict, campaign):
-        self.specs, self.layouts, self.campaign = specs, layouts, campaign
+    def __init__(self, spec, specs: dict, layouts: dict, campaign):
+        self.spec, self.specs, self.layouts, self.campaign = spec, specs, layouts, campaign
         self.n_solves = 0
         self._cache: dict = {}
 
@@ -99,9 +112,12 @@ class Thermal1D:
         key = (test_id, *(round(f, 12) for f in op))
         if key not in self._cache:
             cond, conv, table = op
+            s = self.specs[test_id]
+            own = heat_sources_W(s)
             r = thermal1d.unit_responses(
-                self.specs[test_id], self.layouts[test_id], nut_screw_conductance_factor=cond,
-                convection_factor=conv, nut_table_conductance_factor=table,
+                s, self.layouts[test_id], nut_screw_conductance_factor=cond, convection_factor=conv,
+                nut_table_conductance_factor=table,
+                state_sources_W=None if any(v > 0 for v in own.values()) else reference_powers(self.spec),
             )  # fmt: skip
             if not r.converged:
                 raise SolveError(f"1d thermal of test {test_id!r} at operator factors {op} did not converge")
@@ -206,13 +222,18 @@ class Thermal3D:
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        ur = unit_responses(self.mesh, self._problem(test_id, op), tangent=True)
+        if np.any(self._own_powers(test_id) != 0.0):  # tangent about the test's own state
+            ur = unit_responses(self.mesh, self._problem(test_id, op), tangent=True)
+            rise = ur.state_rise_K
+        else:  # a test without heat: the chord from the air to a reference state (see reference_powers)
+            ur = unit_responses(self.mesh, self._problem(test_id, op, reference_powers(self.spec)))
+            rise = np.zeros(self.mesh.n_nodes)
         if not ur.converged:
             raise SolveError(f"3d thermal of test {test_id!r} at operator factors {op} did not converge")
         self.n_solves += 1
         U = np.column_stack([ur.responses_K_per_W.get(n, np.zeros(self.mesh.n_nodes)) for n in SOURCE_NAMES])
-        # row 0: the state's rise at the test's own powers P0; rows 1..: the tangent responses
-        R = np.vstack([self._rows @ ur.state_rise_K, np.asarray(self._rows @ U).T])
+        # row 0: the state's rise at the test's own powers P0; rows 1..: the unit responses
+        R = np.vstack([self._rows @ rise, np.asarray(self._rows @ U).T])
         R.flags.writeable = False
         self._cache[key] = R
         return R
@@ -277,8 +298,6 @@ class Thermal3D:
         return self._temps(test_id, T)
 
     def _own_powers(self, test_id: str) -> np.ndarray:
-        from ballscrew.physics.friction import heat_sources_W
-
         if test_id not in self._P0:
             P = heat_sources_W(self.specs[test_id])
             self._P0[test_id] = np.array([P.get(n, 0.0) for n in SOURCE_NAMES])

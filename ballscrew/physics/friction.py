@@ -92,7 +92,7 @@ SOURCE_NAMES = (
     "bearing_fixed",  # heat of the support bearings at their seats
     "bearing_floating",
     "heat_pad",  # the heating mat on the table (reference sec. 6.2)
-    "table_heat",  # heat entering nut 1 through the table and support structure
+    "table_heat",  # heat from the support structure entering the table (and nut 1 through it)
 )
 
 
@@ -116,7 +116,7 @@ def heat_sources_W(
     ----------
     nut_share : s, default the spec's ``operation.heat_partition_nut``
     zone_share : z, default the spec's ``operation.screw_heat_zone_share``
-    table_heat_W : heat into nut 1 through the table [W] (the diagnosis's ``table_heat``)
+    table_heat_W : heat from the support structure into the table [W] (the diagnosis's ``table_heat``)
     bearing_heat_each_W : extra heat of each support bearing [W] (``bearing_heat``)
     """
     op = spec.operation
