@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 from .errors import BeamInputError
@@ -39,7 +40,9 @@ def _write(path, columns, rows) -> Path:
 
 
 def _num(v: float) -> str:
-    return repr(float(v))
+    """Shortest round-trip text of ``v``; an empty cell for an undefined (non-finite) value."""
+    v = float(v)
+    return repr(v) if math.isfinite(v) else ""
 
 
 def write_load_displacement_csv(path, results) -> Path:
@@ -51,7 +54,8 @@ def write_load_displacement_csv(path, results) -> Path:
 def write_stiffness_csv(path, results) -> Path:
     """``stiffness.csv``: case, force_N, displacement_um, secant_N_per_um, tangent_N_per_um.
 
-    The secant stiffness of the first step (the zero-load reference of the curve) is ``nan``.
+    The secant stiffness of the first step (the zero-load reference of the curve) is undefined: an
+    empty cell (pandas reads it as NaN).
     """
     rows = [
         (

@@ -35,6 +35,25 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.einsum("i,i->", a, b))
 
 
+#: seed of numpy's global generator while a hierarchy is built (see :func:`_seeded`)
+HIERARCHY_SEED = 0
+
+
+def _seeded(fn, *args, **kwargs):
+    """Call ``fn`` with numpy's global generator seeded, then restore the caller's state.
+
+    pyamg estimates the spectral radius for the prolongation smoother from a start vector drawn
+    with ``np.random.rand`` (``pyamg.util.linalg.approximate_spectral_radius``); unseeded, two runs
+    of the same problem differ by round-off (1e-12 K).  Seeding makes reruns bit-identical.
+    """
+    state = np.random.get_state()  # noqa: NPY002 (pyamg draws from the legacy global generator)
+    np.random.seed(HIERARCHY_SEED)  # noqa: NPY002
+    try:
+        return fn(*args, **kwargs)
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+
+
 class AMGCG:
     """CG preconditioned by one V-cycle of a smoothed-aggregation hierarchy of ``A``.
 
@@ -49,7 +68,7 @@ class AMGCG:
     """
 
     def __init__(self, A: sp.spmatrix):
-        self.hierarchy = pyamg.smoothed_aggregation_solver(sp.csr_matrix(A), max_coarse=500)
+        self.hierarchy = _seeded(pyamg.smoothed_aggregation_solver, sp.csr_matrix(A), max_coarse=500)
 
     def _vcycle(self, level: int, b: np.ndarray) -> np.ndarray:
         levels = self.hierarchy.levels

@@ -14,7 +14,6 @@ the ambient: :func:`unit_responses` solves once per source and superposes.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from collections.abc import Mapping
@@ -23,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from ballscrew import jsonio
 from ballscrew.errors import InputError, SolveError
 from ballscrew.physics import convection as conv
 
@@ -408,6 +408,4 @@ def write_heat_balance_json(path, res: ThermalResult) -> None:
     data["iterations"] = int(res.iterations)
     data["linear_residual"] = float(res.residual)
     data["h_W_per_m2K"] = res.h_W_per_m2K
-    with open(path, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, sort_keys=False)
-        fh.write("\n")
+    jsonio.write(path, data)

@@ -8,12 +8,12 @@ all ValueError) propagates to ``pipeline.cli.main``, which prints one line and e
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import tomllib
 from pathlib import Path
 
+from ballscrew import jsonio
 from ballscrew.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -96,7 +96,7 @@ def cmd_synth(args) -> int:
     with atomic_output_dir(args.out) as tmp:
         write_synth(tmp, r)
     if args.truth:
-        Path(args.truth).write_text(json.dumps(r.truth, indent=2), encoding="utf-8")
+        jsonio.write(args.truth, r.truth)
     print(
         f"wrote {args.out}: {len(r.campaign.tests)} tests, {len(r.campaign.temperatures)} temperatures, "
         f"{len(r.campaign.displacement)} load steps"
@@ -129,21 +129,17 @@ def cmd_blindtest(args) -> int:
     print(f"median held-out shrink of the residual RMS: {100 * res.median_shrink:.0f} %")
     print(f"seed {args.seed}, {args.trials} trials per effect, {args.null} null trials, {args.backend} backend")
     if args.json:
-        Path(args.json).write_text(
-            json.dumps(
-                {
-                    "seed": args.seed,
-                    "backend": args.backend,
-                    "top1_accuracy": res.top1_accuracy,
-                    "false_alarms": res.false_alarms,
-                    "null_trials": len(res.null_trials),
-                    "median_heldout_shrink": res.median_shrink,
-                    "trials": [t.__dict__ for t in res.trials],
-                },
-                indent=2,
-                default=list,
-            ),
-            encoding="utf-8",
+        jsonio.write(
+            args.json,
+            {
+                "seed": args.seed,
+                "backend": args.backend,
+                "top1_accuracy": res.top1_accuracy,
+                "false_alarms": res.false_alarms,
+                "null_trials": len(res.null_trials),
+                "median_heldout_shrink": res.median_shrink,
+                "trials": [t.__dict__ for t in res.trials],
+            },
         )
     return 0
 

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
+
+from ballscrew import jsonio
 
 from .diagnose import Diagnosis
 from .effects import CATALOGUE
@@ -207,7 +208,7 @@ def _clean(o):
 
 
 def write_json(path: Path, d: Diagnosis) -> None:
-    path.write_text(json.dumps(_clean(d.to_json()), indent=2), encoding="utf-8")
+    jsonio.write(path, _clean(d.to_json()))
 
 
 def write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:

@@ -9,13 +9,13 @@ the folder carries no trace of the effect (the truth goes to a separate file).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ballscrew import jsonio
 from ballscrew.errors import SolveError
 
 from .effects import effect_inputs
@@ -192,4 +192,4 @@ def write_synth(out: str | Path, result: SynthResult, truth_file: str | Path | N
     """Write the campaign folder and, separately, the truth."""
     write_campaign(out, result.campaign)
     if truth_file is not None:
-        Path(truth_file).write_text(json.dumps(result.truth, indent=2), encoding="utf-8")
+        jsonio.write(truth_file, result.truth)

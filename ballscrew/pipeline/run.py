@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew import jsonio
 from ballscrew import spec as spec_mod
 
 from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key
@@ -198,8 +199,8 @@ def _stage_thermal(s, mesh, F_n_N: dict, cache: StageCache, force: bool, clock: 
 
     def write(folder: Path):
         np.savez_compressed(folder / "field.npz", T_C=res.T_C)
-        (folder / "heat_balance.json").write_text(json.dumps(hb, indent=2))
-        (folder / "info.json").write_text(json.dumps(info, indent=2))
+        jsonio.write(folder / "heat_balance.json", hb)
+        jsonio.write(folder / "info.json", info)
 
     cache.store("thermal", key, write)
     return np.asarray(res.T_C), hb, info
@@ -342,7 +343,7 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
             with clock.stage("outputs"):
                 _wrap("outputs", write_outputs, result, tmp, step_path, msh_path, render)
             summary["timings_s"] = {k: round(v, 4) for k, v in clock.timings.items()}
-            (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
+            jsonio.write(tmp / "summary.json", summary)
         result.out = Path(out)
     return result
 
@@ -362,7 +363,7 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     fvtk.write_temperature_vtu(folder / "temperature.vtu", result.mesh, result.T_C)
     hb = dict(result.heat_balance)
     hb.update({k: result.thermal_info[k] for k in ("converged", "fixed_point_iterations", "linear_residual")})
-    (folder / "heat_balance.json").write_text(json.dumps(_jsonable(hb), indent=2))
+    jsonio.write(folder / "heat_balance.json", hb)
     result.reduced.to_csv(folder / "reduced_temperatures.csv")
     result.reduced.write_vtu(folder / "beam.vtu")
     beam.write_load_displacement_csv(folder / "load_displacement.csv", result.beam)
