@@ -85,7 +85,7 @@ def test_non_finite():
 
 
 def test_out_of_range():
-    with pytest.raises(SpecError, match=r"contact\.contact_angle_deg: got 95.0; allowed: > 0 and < 90"):
+    with pytest.raises(SpecError, match=r"contact\.contact_angle_deg: got 95.0; allowed: >= 15 and <= 75"):
         load_modified("contact.contact_angle_deg", 95.0)
 
 

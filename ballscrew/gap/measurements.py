@@ -9,12 +9,30 @@ friction_torque.csv   rpm, torque_Nm                         (optional)
 ```
 
 Every defect raises :class:`~gap.errors.MeasurementError` naming file, line and column.
+
+Files are UTF-8 text (a byte-order mark, as Excel writes it, is accepted); a CSV header names each
+column once; a line number is the physical line where the record starts.  Limits, so that the cost
+of a campaign stays bounded (the diagnosis's model covariance is dense in the observations):
+
+- at most :data:`MAX_ROWS` (2000) data rows per CSV file, :data:`MAX_BYTES` (20 MB) per file and
+  :data:`MAX_TESTS` (100) tests;
+- ``std_C`` in [1e-4, 10] K and ``std_um`` in [1e-4, 100] um (a std below 1e-4 would weigh one
+  reading as 1e8 others, above it is no measurement);
+- ``T_C`` in [-50, 250] C, ``displacement_um`` in [-1000, 1000] um (a displacement probe's
+  range), ``force_N`` within the spec's load-step bounds; ``tests.toml``'s ``ambient_C``, ``rpm``
+  and ``heat_pad_W`` and ``friction_torque.csv``'s ``rpm`` and ``torque_Nm`` within the bounds of
+  the spec fields of the same name (``operation.*``), ``nut_position_mm`` with the nut pair on the
+  threaded screw;
+- names (test ids, sensors) of at most 200 printable characters.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import io
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +50,15 @@ DISP_COLUMNS = ("test_id", "force_N", "displacement_um", "std_um")
 TEMP_COLUMNS = ("test_id", "sensor", "component", "x_mm", "T_C", "std_C")
 TORQUE_COLUMNS = ("rpm", "torque_Nm")
 KINDS = ("static", "thermal")
+
+MAX_ROWS = 2000  # data rows per CSV file
+MAX_BYTES = 20_000_000  # bytes per file
+MAX_TESTS = 100  # [[test]] tables in tests.toml
+MAX_NAME = 200  # characters of a test id or sensor name
+STD_C = (1e-4, 10.0)  # K, bounds of std_C
+STD_UM = (1e-4, 100.0)  # um, bounds of std_um
+T_C = (-50.0, 250.0)  # C, bounds of a measured temperature
+DISPLACEMENT_UM = 1000.0  # um, bound of |displacement_um|
 
 
 @dataclass(frozen=True)
@@ -114,35 +141,78 @@ class Campaign:
 
 
 # --------------------------------------------------------------------------- reading
-def _read_csv(path: Path, columns: tuple[str, ...]) -> list[tuple[int, dict]]:
-    """Rows as (line number, {column: text}); checks the header names every column."""
-    name = path.name
+def _decode(path: Path, name: str) -> str:
+    """The text of ``path`` (UTF-8, a leading byte-order mark as Excel writes it dropped)."""
     try:
-        text = path.read_text(encoding="utf-8")
+        size = path.stat().st_size
     except FileNotFoundError:
         raise MeasurementError(name, None, None, f"file missing from {path.parent}") from None
-    reader = csv.reader(text.splitlines())
+    except OSError as exc:
+        raise MeasurementError(name, None, None, f"cannot be read: {exc.strerror}") from None
+    if size > MAX_BYTES:
+        raise MeasurementError(name, None, None, f"{size} bytes; the limit is {MAX_BYTES} bytes per file")
     try:
-        header = [h.strip() for h in next(reader)]
-    except StopIteration:
-        raise MeasurementError(name, 1, None, f"empty file; expected header {','.join(columns)}") from None
+        data = path.read_bytes()
+    except OSError as exc:
+        raise MeasurementError(name, None, None, f"cannot be read: {exc.strerror}") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise MeasurementError(
+            name, line, None, f"byte 0x{data[exc.start]:02x} is not UTF-8; save the file as UTF-8 text"
+        ) from None
+
+
+def _header(name: str, cells: list[str] | None, columns: tuple[str, ...]) -> list[str]:
+    if cells is None:
+        raise MeasurementError(name, 1, None, f"empty file; expected header {','.join(columns)}")
+    header = [h.strip() for h in cells]
+    for c in header:
+        if header.count(c) > 1:
+            raise MeasurementError(name, 1, c, f"column given {header.count(c)} times; each column once")
     for c in columns:
         if c not in header:
             raise MeasurementError(name, 1, c, f"missing column; header is {header}, required {list(columns)}")
-    rows = []
-    for lineno, cells in enumerate(reader, start=2):
-        if not cells or all(not c.strip() for c in cells):
-            continue
-        if len(cells) != len(header):
-            raise MeasurementError(name, lineno, None, f"{len(cells)} cells, header has {len(header)}")
-        rows.append((lineno, {h: c.strip() for h, c in zip(header, cells)}))
+    return header
+
+
+def _read_csv(path: Path, columns: tuple[str, ...]) -> list[tuple[int, dict]]:
+    """Rows as (line number, {column: text}); checks the header names every column once.
+
+    The line number is the physical line where the record starts (a quoted cell may span lines).
+    """
+    name = path.name
+    reader = csv.reader(io.StringIO(_decode(path, name), newline=""))
+    try:
+        header = _header(name, next(reader, None), columns)
+        rows, start = [], reader.line_num + 1
+        for cells in reader:
+            lineno, start = start, reader.line_num + 1
+            if not cells or all(not c.strip() for c in cells):
+                continue
+            if len(cells) != len(header):
+                raise MeasurementError(name, lineno, None, f"{len(cells)} cells, header has {len(header)}")
+            if len(rows) >= MAX_ROWS:
+                raise MeasurementError(name, lineno, None, f"more than {MAX_ROWS} data rows; the limit is {MAX_ROWS}")
+            rows.append((lineno, {h: c.strip() for h, c in zip(header, cells)}))
+    except csv.Error as exc:
+        raise MeasurementError(name, reader.line_num, None, f"not valid CSV: {exc}") from None
     if not rows:
         raise MeasurementError(name, None, None, "no data rows")
     return rows
 
 
 def _number(
-    name: str, lineno: int, column: str, text: str, *, ge: float | None = None, gt: float | None = None
+    name: str,
+    lineno: int,
+    column: str,
+    text: str,
+    *,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
 ) -> float:
     try:
         value = float(text)
@@ -150,82 +220,204 @@ def _number(
         raise MeasurementError(name, lineno, column, f"{text!r} is not a number") from None
     if not math.isfinite(value):
         raise MeasurementError(name, lineno, column, f"{text!r} is not finite; a finite number is required")
-    if ge is not None and value < ge:
-        raise MeasurementError(name, lineno, column, f"{value} is negative; must be >= {ge}")
-    if gt is not None and value <= gt:
-        raise MeasurementError(name, lineno, column, f"{value} must be > {gt}")
+    low = (ge is not None and value < ge) or (gt is not None and value <= gt)
+    if low or (le is not None and value > le) or (lt is not None and value >= lt):
+        floor = ge if ge is not None else gt
+        what = "is negative" if low and value < 0 <= floor else "is out of range"
+        raise MeasurementError(name, lineno, column, f"{value:g} {what}; allowed {_allowed(ge, gt, le, lt)}")
     return value
 
 
-def _read_tests(folder: Path) -> tuple[TestPoint, ...]:
-    path = folder / TESTS_FILE
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MeasurementError(TESTS_FILE, None, None, f"file missing from {folder}") from None
+def _allowed(ge, gt, le, lt=None) -> str:
+    lo = f"{ge:g} <=" if ge is not None else f"{gt:g} <" if gt is not None else ""
+    hi = f"<= {le:g}" if le is not None else f"< {lt:g}" if lt is not None else ""
+    return " ".join(p for p in (lo, "value", hi) if p) if (lo or hi) else "any finite number"
+
+
+def _spec_bounds(cls, field_name: str) -> dict:
+    """The bounds of a spec field (``num(ge=..., le=...)``), so measurements share them."""
+    f = next(f for f in dataclasses.fields(cls) if f.name == field_name)
+    return {k: f.metadata.get(k) for k in ("ge", "gt", "le", "lt")}
+
+
+def _text(name: str, lineno: int, column: str, text: str) -> str:
+    if not text:
+        raise MeasurementError(name, lineno, column, "empty; a name is required")
+    if len(text) > MAX_NAME or any(ord(ch) < 32 or ord(ch) == 127 for ch in text):
+        raise MeasurementError(
+            name, lineno, column, f"{text[:40]!r}: at most {MAX_NAME} printable characters, no control characters"
+        )
+    return text
+
+
+class _TomlLines:
+    """Line of each ``[[test]]`` header and of the keys inside it, for error messages."""
+
+    def __init__(self, text: str):
+        self.lines = text.splitlines()
+        self.heads = [i for i, ln in enumerate(self.lines, start=1) if ln.strip().startswith("[[test]]")]
+
+    def head(self, block: int) -> int | None:
+        return self.heads[block] if block < len(self.heads) else None
+
+    def key(self, block: int, key: str) -> int | None:
+        """Line of ``key = ...`` inside the block-th [[test]] table (its header line if absent)."""
+        if block >= len(self.heads):
+            return None
+        end = self.heads[block + 1] if block + 1 < len(self.heads) else len(self.lines) + 1
+        for i in range(self.heads[block], end):
+            if self.lines[i - 1].split("=", 1)[0].strip() == key:
+                return i
+        return self.heads[block]
+
+
+_TEST_KEYS = {"id", "kind", "ambient_C", "rpm", "heat_pad_W", "nut_position_mm", "note"}
+
+
+def _test_value(e: dict, key: str, line: int | None, bounds: dict) -> float:
+    v = e[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise MeasurementError(TESTS_FILE, line, key, f"{v!r} is not a finite number")
+    return _number(TESTS_FILE, line, key, repr(float(v)), **bounds)
+
+
+def _test_point(e: dict, i: int, where: _TomlLines, seen: dict, spec) -> TestPoint:
+    for key in e:
+        if key not in _TEST_KEYS:
+            raise MeasurementError(TESTS_FILE, where.key(i, key), key, f"unknown key; allowed {sorted(_TEST_KEYS)}")
+    for key in ("id", "kind", "ambient_C", "rpm"):
+        if key not in e:
+            raise MeasurementError(TESTS_FILE, where.head(i), key, "missing; id, kind, ambient_C and rpm are required")
+    tid = e["id"]
+    if not isinstance(tid, str) or not tid.strip():
+        raise MeasurementError(TESTS_FILE, where.key(i, "id"), "id", f"{tid!r}: a non-empty string is required")
+    _text(TESTS_FILE, where.key(i, "id"), "id", tid)
+    if tid in seen:
+        raise MeasurementError(
+            TESTS_FILE, where.key(i, "id"), "id", f"duplicate test id {tid!r} (first at line {seen[tid]})"
+        )
+    seen[tid] = where.head(i)
+    if e["kind"] not in KINDS:
+        raise MeasurementError(TESTS_FILE, where.key(i, "kind"), "kind", f"{e['kind']!r}; allowed {KINDS}")
+    vals = {}
+    for key in ("ambient_C", "rpm", "heat_pad_W", "nut_position_mm"):
+        if key in e:
+            vals[key] = _test_value(e, key, where.key(i, key), _test_bounds(key, spec))
+    return TestPoint(
+        id=tid,
+        kind=e["kind"],
+        ambient_C=vals["ambient_C"],
+        rpm=vals["rpm"],
+        heat_pad_W=vals.get("heat_pad_W", 0.0),
+        nut_position_mm=vals.get("nut_position_mm"),
+        note=str(e.get("note", "")),
+    )
+
+
+def _test_bounds(key: str, spec) -> dict:
+    """Bounds of a tests.toml value: the spec field of the same name, or the threaded screw."""
+    from ballscrew.spec.model import Operation
+
+    if key != "nut_position_mm":
+        return _spec_bounds(Operation, key)
+    if spec is None:
+        return {}
+    pair = spec.nut2.x_end_mm - spec.nut1.x_start_mm  # nut1 start to nut2 end, kept by the shift
+    return {"ge": spec.seat_fixed_end_mm, "le": spec.seat_floating_start_mm - pair}
+
+
+def _read_tests(folder: Path, spec=None) -> tuple[TestPoint, ...]:
+    text = _decode(folder / TESTS_FILE, TESTS_FILE)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise MeasurementError(TESTS_FILE, None, None, f"not valid TOML: {exc}") from exc
-    # line of the n-th [[test]] header, for error messages
-    all_lines = text.splitlines()
-    lines = [i for i, ln in enumerate(all_lines, start=1) if ln.strip().startswith("[[test]]")]
-
-    def key_line(block: int, key: str) -> int | None:
-        """Line of ``key = ...`` inside the block-th [[test]] table (its header line if absent)."""
-        if block >= len(lines):
-            return None
-        end = lines[block + 1] if block + 1 < len(lines) else len(all_lines) + 1
-        for i in range(lines[block], end):
-            if all_lines[i - 1].split("=", 1)[0].strip() == key:
-                return i
-        return lines[block]
-
+        m = re.search(r"line (\d+)", str(exc))
+        raise MeasurementError(TESTS_FILE, int(m.group(1)) if m else None, None, f"not valid TOML: {exc}") from None
     entries = data.get("test")
     if not isinstance(entries, list) or not entries:
         raise MeasurementError(TESTS_FILE, None, "test", "no [[test]] tables; at least one is required")
-    tests, seen = [], {}
-    allowed = {"id", "kind", "ambient_C", "rpm", "heat_pad_W", "nut_position_mm", "note"}
-    for i, e in enumerate(entries):
-        ln = lines[i] if i < len(lines) else None
-        for key in e:
-            if key not in allowed:
-                raise MeasurementError(TESTS_FILE, key_line(i, key), key, f"unknown key; allowed {sorted(allowed)}")
-        for key in ("id", "kind", "ambient_C", "rpm"):
-            if key not in e:
-                raise MeasurementError(TESTS_FILE, ln, key, "missing; id, kind, ambient_C and rpm are required")
-        tid = e["id"]
-        if not isinstance(tid, str) or not tid.strip():
-            raise MeasurementError(TESTS_FILE, key_line(i, "id"), "id", f"{tid!r}: a non-empty string is required")
-        if tid in seen:
+    where = _TomlLines(text)
+    if len(entries) > MAX_TESTS:
+        raise MeasurementError(TESTS_FILE, where.head(MAX_TESTS), "test", f"more than {MAX_TESTS} tests")
+    seen: dict = {}
+    return tuple(_test_point(e, i, where, seen, spec) for i, e in enumerate(entries))
+
+
+def _displacements(folder: Path, ids: set) -> dict:
+    from ballscrew.spec.model import Loads
+
+    force = _spec_bounds(Loads, "force_N")
+    d = {c: [] for c in DISP_COLUMNS}
+    seen: dict[tuple, int] = {}
+    for ln, r in _read_csv(folder / DISP_FILE, DISP_COLUMNS):
+        if r["test_id"] not in ids:
             raise MeasurementError(
-                TESTS_FILE, key_line(i, "id"), "id", f"duplicate test id {tid!r} (first at line {seen[tid]})"
+                DISP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}"
             )
-        seen[tid] = ln
-        if e["kind"] not in KINDS:
-            raise MeasurementError(TESTS_FILE, key_line(i, "kind"), "kind", f"{e['kind']!r}; allowed {KINDS}")
-        vals = {}
-        for key, lo in (("ambient_C", None), ("rpm", 0.0), ("heat_pad_W", 0.0), ("nut_position_mm", None)):
-            if key not in e:
-                continue
-            v = e[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise MeasurementError(TESTS_FILE, key_line(i, key), key, f"{v!r} is not a finite number")
-            if lo is not None and v < lo:
-                raise MeasurementError(TESTS_FILE, key_line(i, key), key, f"{v} is negative; must be >= {lo}")
-            vals[key] = float(v)
-        tests.append(
-            TestPoint(
-                id=tid,
-                kind=e["kind"],
-                ambient_C=vals["ambient_C"],
-                rpm=vals["rpm"],
-                heat_pad_W=vals.get("heat_pad_W", 0.0),
-                nut_position_mm=vals.get("nut_position_mm"),
-                note=str(e.get("note", "")),
+        f = _number(DISP_FILE, ln, "force_N", r["force_N"], **force)
+        u = _number(DISP_FILE, ln, "displacement_um", r["displacement_um"], ge=-DISPLACEMENT_UM, le=DISPLACEMENT_UM)
+        s = _number(DISP_FILE, ln, "std_um", r["std_um"], ge=STD_UM[0], le=STD_UM[1])
+        key = (r["test_id"], f)
+        if key in seen:
+            raise MeasurementError(
+                DISP_FILE, ln, "force_N", f"duplicate row for test {key[0]!r} at {f} N (first at line {seen[key]})"
             )
-        )
-    return tuple(tests)
+        seen[key] = ln
+        for c, v in zip(DISP_COLUMNS, (r["test_id"], f, u, s)):
+            d[c].append(v)
+    return d
+
+
+def _temperatures(folder: Path, ids: set, spec) -> dict:
+    parts = set(spec.parts)
+    t = {c: [] for c in TEMP_COLUMNS}
+    seen: dict = {}
+    for ln, r in _read_csv(folder / TEMP_FILE, TEMP_COLUMNS):
+        if r["test_id"] not in ids:
+            raise MeasurementError(
+                TEMP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}"
+            )
+        _text(TEMP_FILE, ln, "sensor", r["sensor"])
+        if r["component"] not in parts:
+            raise MeasurementError(
+                TEMP_FILE, ln, "component", f"{r['component']!r} is not a solid of the spec; allowed {sorted(parts)}"
+            )
+        x = _number(TEMP_FILE, ln, "x_mm", r["x_mm"])
+        lo, hi = spec.part_range_mm(r["component"])
+        if not lo - 1e-9 <= x <= hi + 1e-9:
+            raise MeasurementError(TEMP_FILE, ln, "x_mm", f"{x} mm lies outside {r['component']} ({lo}..{hi} mm)")
+        T = _number(TEMP_FILE, ln, "T_C", r["T_C"], ge=T_C[0], le=T_C[1])
+        s = _number(TEMP_FILE, ln, "std_C", r["std_C"], ge=STD_C[0], le=STD_C[1])
+        key = (r["test_id"], r["sensor"])
+        if key in seen:
+            raise MeasurementError(
+                TEMP_FILE,
+                ln,
+                "sensor",
+                f"duplicate row for test {key[0]!r}, sensor {key[1]!r} (first at line {seen[key]})",
+            )
+        seen[key] = ln
+        for c, v in zip(TEMP_COLUMNS, (r["test_id"], r["sensor"], r["component"], x, T, s)):
+            t[c].append(v)
+    return t
+
+
+def _friction(folder: Path):
+    from ballscrew.spec.model import FrictionTorqueCurve
+
+    if not (folder / TORQUE_FILE).exists():
+        return None, None
+    rpm_b, torque_b = (_spec_bounds(FrictionTorqueCurve, k) for k in ("rpm", "torque_Nm"))
+    pairs, seen = [], {}
+    for ln, r in _read_csv(folder / TORQUE_FILE, TORQUE_COLUMNS):
+        n = _number(TORQUE_FILE, ln, "rpm", r["rpm"], **rpm_b)
+        m = _number(TORQUE_FILE, ln, "torque_Nm", r["torque_Nm"], **torque_b)
+        if n in seen:
+            raise MeasurementError(TORQUE_FILE, ln, "rpm", f"duplicate row at {n} rpm (first at line {seen[n]})")
+        seen[n] = ln
+        pairs.append((n, m))
+    pairs.sort()
+    return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
 
 def load_campaign(folder: str | Path, spec) -> Campaign:
@@ -242,82 +434,18 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
     ------
     MeasurementError
         naming file, line and column of the first defect: unknown test id, component not in the
-        spec, missing column, NaN or non-numeric cell, negative or zero std, duplicate row.
+        spec, missing or repeated column, NaN, non-numeric or out-of-range cell (the bounds in
+        the module's docstring), duplicate row, a file over the row or size limit, bytes that
+        are not UTF-8.
     """
     folder = Path(folder)
     if not folder.is_dir():
         raise MeasurementError(str(folder), None, None, "measurement folder does not exist")
-    tests = _read_tests(folder)
+    tests = _read_tests(folder, spec)
     ids = {t.id for t in tests}
-    parts = set(spec.parts)
-
-    rows = _read_csv(folder / DISP_FILE, DISP_COLUMNS)
-    d = {c: [] for c in DISP_COLUMNS}
-    seen: dict[tuple, int] = {}
-    for ln, r in rows:
-        if r["test_id"] not in ids:
-            raise MeasurementError(
-                DISP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}"
-            )
-        f = _number(DISP_FILE, ln, "force_N", r["force_N"])
-        u = _number(DISP_FILE, ln, "displacement_um", r["displacement_um"])
-        s = _number(DISP_FILE, ln, "std_um", r["std_um"], ge=0.0, gt=0.0)
-        key = (r["test_id"], f)
-        if key in seen:
-            raise MeasurementError(
-                DISP_FILE, ln, "force_N", f"duplicate row for test {key[0]!r} at {f} N (first at line {seen[key]})"
-            )
-        seen[key] = ln
-        for c, v in zip(DISP_COLUMNS, (r["test_id"], f, u, s)):
-            d[c].append(v)
-
-    rows = _read_csv(folder / TEMP_FILE, TEMP_COLUMNS)
-    t = {c: [] for c in TEMP_COLUMNS}
-    seen = {}
-    for ln, r in rows:
-        if r["test_id"] not in ids:
-            raise MeasurementError(
-                TEMP_FILE, ln, "test_id", f"unknown test id {r['test_id']!r}; tests.toml has {sorted(ids)}"
-            )
-        if not r["sensor"]:
-            raise MeasurementError(TEMP_FILE, ln, "sensor", "empty sensor name")
-        if r["component"] not in parts:
-            raise MeasurementError(
-                TEMP_FILE, ln, "component", f"{r['component']!r} is not a solid of the spec; allowed {sorted(parts)}"
-            )
-        x = _number(TEMP_FILE, ln, "x_mm", r["x_mm"])
-        lo, hi = spec.part_range_mm(r["component"])
-        if not lo - 1e-9 <= x <= hi + 1e-9:
-            raise MeasurementError(TEMP_FILE, ln, "x_mm", f"{x} mm lies outside {r['component']} ({lo}..{hi} mm)")
-        T = _number(TEMP_FILE, ln, "T_C", r["T_C"], ge=-273.15)
-        s = _number(TEMP_FILE, ln, "std_C", r["std_C"], ge=0.0, gt=0.0)
-        key = (r["test_id"], r["sensor"])
-        if key in seen:
-            raise MeasurementError(
-                TEMP_FILE,
-                ln,
-                "sensor",
-                f"duplicate row for test {key[0]!r}, sensor {key[1]!r} (first at line {seen[key]})",
-            )
-        seen[key] = ln
-        for c, v in zip(TEMP_COLUMNS, (r["test_id"], r["sensor"], r["component"], x, T, s)):
-            t[c].append(v)
-
-    fr = fm = None
-    if (folder / TORQUE_FILE).exists():
-        rows = _read_csv(folder / TORQUE_FILE, TORQUE_COLUMNS)
-        pairs, seen = [], {}
-        for ln, r in rows:
-            n = _number(TORQUE_FILE, ln, "rpm", r["rpm"], ge=0.0)
-            m = _number(TORQUE_FILE, ln, "torque_Nm", r["torque_Nm"], ge=0.0)
-            if n in seen:
-                raise MeasurementError(TORQUE_FILE, ln, "rpm", f"duplicate row at {n} rpm (first at line {seen[n]})")
-            seen[n] = ln
-            pairs.append((n, m))
-        pairs.sort()
-        fr = np.array([p[0] for p in pairs])
-        fm = np.array([p[1] for p in pairs])
-
+    d = _displacements(folder, ids)
+    t = _temperatures(folder, ids, spec)
+    fr, fm = _friction(folder)
     for tp in tests:
         if tp.id not in d["test_id"]:
             raise MeasurementError(DISP_FILE, None, "test_id", f"no load steps for test {tp.id!r}")
@@ -339,6 +467,19 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
 
 
 # --------------------------------------------------------------------------- writing
+def _toml_str(text: str) -> str:
+    """``text`` as a TOML basic string (quotes, backslashes and control characters escaped)."""
+    out = []
+    for ch in str(text):
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ord(ch) < 32 or ord(ch) == 127:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def write_campaign(folder: str | Path, campaign: Campaign) -> None:
     """Write ``campaign`` as a measurement folder (the inverse of :func:`load_campaign`)."""
     folder = Path(folder)
@@ -346,7 +487,7 @@ def write_campaign(folder: str | Path, campaign: Campaign) -> None:
     lines = []
     for t in campaign.tests:
         lines.append("[[test]]")
-        lines.append(f'id = "{t.id}"')
+        lines.append(f"id = {_toml_str(t.id)}")
         lines.append(f'kind = "{t.kind}"')
         lines.append(f"ambient_C = {t.ambient_C!r}")
         lines.append(f"rpm = {t.rpm!r}")
@@ -355,7 +496,7 @@ def write_campaign(folder: str | Path, campaign: Campaign) -> None:
         if t.nut_position_mm is not None:
             lines.append(f"nut_position_mm = {t.nut_position_mm!r}")
         if t.note:
-            lines.append(f'note = "{t.note}"')
+            lines.append(f"note = {_toml_str(t.note)}")
         lines.append("")
     (folder / TESTS_FILE).write_text("\n".join(lines), encoding="utf-8")
 

@@ -44,9 +44,11 @@ def num(
     return dataclasses.field(default=default, metadata={"gt": gt, "ge": ge, "lt": lt, "le": le, "doc": doc})
 
 
-def choice(default: Any = MISSING, *, options: tuple[str, ...], doc: str = "") -> Any:
-    """A string field restricted to ``options``."""
-    return dataclasses.field(default=default, metadata={"options": options, "doc": doc})
+def choice(default: Any = MISSING, *, options: tuple[str, ...], doc: str = "", **bounds: float | None) -> Any:
+    """A string field restricted to ``options`` (a ``float | str`` field: numbers keep ``bounds``)."""
+    md = {"gt": None, "ge": None, "lt": None, "le": None, "options": options, "doc": doc}
+    md.update(bounds)
+    return dataclasses.field(default=default, metadata=md)
 
 
 def opt(default: Any = None, *, doc: str = "", **bounds: float | None) -> Any:

@@ -6,8 +6,9 @@ import math
 import tomllib
 from pathlib import Path
 
+from . import limits
 from ._fields import SpecError, from_dict
-from .model import Spec
+from .model import MAX_NAME, Spec
 
 
 def load(path: str | Path) -> Spec:
@@ -21,16 +22,35 @@ def load(path: str | Path) -> Spec:
         if ``path`` does not exist.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FileNotFoundError(f"spec file not found: {path}") from None
+    text = _read_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(str(path), f"not valid TOML: {exc}") from exc
     data.setdefault("name", path.stem)
     return spec_from_dict(data)
+
+
+MAX_SPEC_BYTES = 1_000_000
+
+
+def _read_text(path: Path) -> str:
+    """The spec's text (UTF-8, a byte-order mark dropped); a defect names the file and line."""
+    try:
+        if path.stat().st_size > MAX_SPEC_BYTES:
+            raise SpecError(str(path), f"{path.stat().st_size} bytes; a spec has at most {MAX_SPEC_BYTES}")
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise FileNotFoundError(f"spec file not found: {path}") from None
+    except OSError as exc:
+        raise SpecError(str(path), f"cannot be read: {exc.strerror}") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise SpecError(
+            f"{path}, line {line}", f"byte 0x{data[exc.start]:02x} is not UTF-8; save the spec as UTF-8 text"
+        ) from None
 
 
 def loads(text: str, name: str = "spec") -> Spec:
@@ -289,4 +309,62 @@ def validate(s: Spec) -> Spec:
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
         _fail("sensors.temperature.name", dup, "sensor names must be unique")
+    _check_names(s)
+    _check_loads_and_balls(s)
+    _check_sizes(s)
     return s
+
+
+def _check_name(field: str, value: str) -> None:
+    if not value or len(value) > MAX_NAME or any(ord(ch) < 32 or ord(ch) == 127 for ch in value):
+        _fail(field, value, f"allowed: 1 to {MAX_NAME} printable characters, no control characters")
+
+
+def _check_names(s: Spec) -> None:
+    _check_name("name", s.name)
+    for name in s.materials:
+        _check_name(f"materials.{name}", name)
+    for i, t in enumerate(s.sensors.temperature):
+        _check_name(f"sensors.temperature[{i}].name", t.name)
+
+
+def _check_loads_and_balls(s: Spec) -> None:
+    """Each load step once (a repeated step has no secant stiffness); balls that fit the helix."""
+    F = s.loads.force_N
+    for i, f in enumerate(F):
+        if f in F[:i]:
+            _fail(f"loads.force_N[{i}]", f, f"each load step once: {f:g} N is also step {F.index(f)}")
+    D = s.balls.diameter_mm
+    if s.balls.spacing_mm is not None and s.balls.spacing_mm < D - 1e-9:
+        _fail("balls.spacing_mm", s.balls.spacing_mm, f"must be at least balls.diameter_mm = {D:g} (balls overlap)")
+    for nut in ("nut1", "nut2"):
+        n = getattr(s, nut)
+        helix = n.turns * math.pi * s.screw.pitch_diameter_mm / math.cos(s.lead_angle_rad)
+        most = int(math.floor(helix / D + 1e-9)) * n.circuits
+        if s.balls.count_per_nut is not None and s.balls.count_per_nut > most:
+            _fail(
+                "balls.count_per_nut",
+                s.balls.count_per_nut,
+                f"at most {most} balls of {D:g} mm fit {nut}'s {n.turns:g} turns x {n.circuits} circuits",
+            )
+
+
+def _check_sizes(s: Spec) -> None:
+    """The estimated 3D element count and the beam's node count (:mod:`spec.limits`)."""
+    fine, coarse = limits.tetrahedra_by_region(s)
+    if fine + coarse > limits.MAX_TETRAHEDRA:
+        field = "mesh.nut_size_mm" if fine >= coarse else "mesh.size_mm"
+        _fail(
+            field,
+            s.mesh.nut_size_mm if fine >= coarse else s.mesh.size_mm,
+            f"the mesh would have about {fine + coarse:.3g} tetrahedra ({fine:.3g} at mesh.nut_size_mm = "
+            f"{s.mesh.nut_size_mm:g}, {coarse:.3g} at mesh.size_mm = {s.mesh.size_mm:g}); the limit is "
+            f"{limits.MAX_TETRAHEDRA:.3g}: give larger sizes",
+        )
+    nodes = limits.estimated_beam_nodes(s)
+    if nodes > limits.MAX_BEAM_NODES:
+        _fail(
+            "beam.element_size_mm",
+            s.beam.element_size_mm,
+            f"the beam would have about {nodes:.3g} nodes; the limit is {limits.MAX_BEAM_NODES:.3g}",
+        )

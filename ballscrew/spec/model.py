@@ -13,6 +13,21 @@ from dataclasses import dataclass, field
 
 from ._fields import choice, num, opt, seq
 
+# bounds shared by several fields (lengths in mm, forces in N)
+MAX_LENGTH_MM = 20000.0  # screw, nut and part lengths and positions
+MAX_DIAMETER_MM = 1000.0
+MAX_TABLE_MM = 5000.0
+MAX_FORCE_N = 1e6  # preload and load steps
+MAX_RPM = 20000.0
+MAX_HEAT_W = 2000.0  # a heat source given directly (bearings, heat pad)
+MAX_BALLS_PER_NUT = 5000
+#: contact conductance per area: ball contacts through grease ~100-1000, metal joints 1e3-1e6
+#: (Incropera, Fundamentals of Heat and Mass Transfer, Tables 3.1-3.2)
+G_BOUNDS = {"ge": 1.0, "le": 1e7}
+#: a fixed convection coefficient: free convection of gases 2-25, forced gases 25-250, liquids up
+#: to 2e4 W/(m2 K) (Incropera, Table 1.1)
+H_BOUNDS = {"ge": 0.5, "le": 2e4}
+
 CONVECTION_CORRELATIONS = (
     "rotating_cylinder",  # reference eqs. 3.7-3.10, Nu = 0.664 Re^0.5 Pr^0.33
     "rotating_shaft",  # Nu = 0.133 Re^(2/3) Pr^(1/3) (Kendoush / Becker, rotating shaft in still air)
@@ -23,45 +38,68 @@ CONVECTION_CORRELATIONS = (
 
 @dataclass(frozen=True)
 class Material:
-    thermal_conductivity_W_per_mK: float = num(gt=0, le=5000)
-    youngs_modulus_GPa: float = num(gt=0, le=2000)
-    poisson_ratio: float = num(ge=0, lt=0.5)
-    thermal_expansion_per_K: float = num(ge=0, le=1e-3)
-    density_kg_per_m3: float = num(gt=0, le=30000)
-    specific_heat_J_per_kgK: float = num(gt=0, le=1e5)
-    emissivity: float = num(ge=0, le=1)
+    """Solid material data; the bounds span the engineering solids a feed drive is made of, from
+    polymers and polymer concrete to steels, ceramics and hard metals."""
+
+    thermal_conductivity_W_per_mK: float = num(
+        ge=0.1,
+        le=500,
+        doc="polymers ~0.2, steels 15-60, copper ~400 (Incropera, Fundamentals of Heat and Mass "
+        "Transfer, Tables A.1-A.3)",
+    )
+    youngs_modulus_GPa: float = num(
+        ge=1,
+        le=1200,
+        doc="polymers 1-4, polymer concrete 30-45, steels ~210, tungsten carbide ~650, diamond "
+        "~1050 (Ashby, Materials Selection in Mechanical Design, modulus-density chart)",
+    )
+    poisson_ratio: float = num(ge=0, le=0.49, doc="0.2-0.35 for metals and ceramics (Ashby)")
+    thermal_expansion_per_K: float = num(
+        ge=0, le=2.5e-4, doc="Invar ~1e-6, steels ~11e-6, aluminium ~23e-6, polymers up to 2e-4 (Incropera; Ashby)"
+    )
+    density_kg_per_m3: float = num(ge=100, le=23000, doc="polymer foams ~100 to osmium 22600 (Ashby)")
+    specific_heat_J_per_kgK: float = num(
+        ge=100, le=5000, doc="tungsten ~130, steels ~460, polymers ~1900 (Incropera, Tables A.1-A.3)"
+    )
+    emissivity: float = num(ge=0, le=1, doc="ground steel 0.2-0.4 (Incropera, Table A.11)")
 
 
 @dataclass(frozen=True)
 class Screw:
-    outer_diameter_mm: float = num(gt=0, doc="thread crest (land) diameter; the thermal surface")
-    pitch_diameter_mm: float = num(gt=0, doc="ball-centre circle diameter d0")
-    root_diameter_mm: float = num(gt=0, doc="core diameter for the beam cross-section")
-    length_mm: float = num(gt=0)
-    lead_mm: float = num(gt=0)
+    outer_diameter_mm: float = num(ge=1, le=MAX_DIAMETER_MM, doc="thread crest (land) diameter; the thermal surface")
+    pitch_diameter_mm: float = num(
+        ge=1, le=MAX_DIAMETER_MM, doc="ball-centre circle diameter d0 (ISO 3408-2: 6 to 200 mm nominal)"
+    )
+    root_diameter_mm: float = num(ge=0.5, le=MAX_DIAMETER_MM, doc="core diameter for the beam cross-section")
+    length_mm: float = num(ge=10, le=MAX_LENGTH_MM, doc="overall screw length (rolled screws up to ~12 m)")
+    lead_mm: float = num(ge=0.5, le=200, doc="ISO 3408-2 leads 1 to 40 mm; high-lead screws to ~100 mm")
     material: str = "steel"
-    bearing_seat_diameter_mm: float | None = opt(gt=0, doc="journal diameter at both ends")
-    bearing_seat_fixed_length_mm: float = num(0.0, ge=0, doc="journal at x = 0 (fixed bearing)")
-    bearing_seat_floating_length_mm: float = num(0.0, ge=0, doc="journal at x = L")
+    bearing_seat_diameter_mm: float | None = opt(ge=0.5, le=MAX_DIAMETER_MM, doc="journal diameter at both ends")
+    bearing_seat_fixed_length_mm: float = num(0.0, ge=0, le=MAX_LENGTH_MM, doc="journal at x = 0 (fixed bearing)")
+    bearing_seat_floating_length_mm: float = num(0.0, ge=0, le=MAX_LENGTH_MM, doc="journal at x = L")
 
 
 @dataclass(frozen=True)
 class Balls:
-    diameter_mm: float = num(gt=0)
-    count_per_nut: int | None = opt(gt=0, doc="given ball count per nut (overrides spacing)")
-    spacing_mm: float | None = opt(gt=0, doc="centre-to-centre distance along the helix")
+    diameter_mm: float = num(ge=0.5, le=100)
+    count_per_nut: int | None = opt(
+        ge=3, le=MAX_BALLS_PER_NUT, doc="given ball count per nut (overrides spacing); no more than fit the helix"
+    )
+    spacing_mm: float | None = opt(
+        gt=0, le=1000, doc="centre-to-centre distance along the helix, at least the ball diameter"
+    )
 
 
 @dataclass(frozen=True)
 class Nut:
-    x_start_mm: float = num(doc="nut end face nearer to x = 0")
-    length_mm: float = num(gt=0, doc="overall length including the flange")
-    outer_diameter_mm: float = num(gt=0)
-    bore_diameter_mm: float = num(gt=0, doc="land diameter of the nut bore (raceway surface)")
-    turns: float = num(gt=0, doc="loaded turns per circuit")
-    circuits: int = num(1, ge=1)
-    flange_diameter_mm: float | None = opt(gt=0)
-    flange_length_mm: float | None = opt(gt=0)
+    x_start_mm: float = num(ge=0, le=MAX_LENGTH_MM, doc="nut end face nearer to x = 0")
+    length_mm: float = num(ge=1, le=MAX_LENGTH_MM, doc="overall length including the flange")
+    outer_diameter_mm: float = num(ge=1, le=MAX_DIAMETER_MM)
+    bore_diameter_mm: float = num(ge=1, le=MAX_DIAMETER_MM, doc="land diameter of the nut bore (raceway surface)")
+    turns: float = num(ge=0.5, le=20, doc="loaded turns per circuit")
+    circuits: int = num(1, ge=1, le=20)
+    flange_diameter_mm: float | None = opt(ge=1, le=MAX_DIAMETER_MM)
+    flange_length_mm: float | None = opt(ge=0.5, le=MAX_LENGTH_MM)
     flange_at: str = choice("start", options=("start", "end"))
     material: str = "steel"
 
@@ -85,8 +123,8 @@ class Nut:
 
 @dataclass(frozen=True)
 class Spacer:
-    outer_diameter_mm: float = num(gt=0)
-    bore_diameter_mm: float = num(gt=0)
+    outer_diameter_mm: float = num(ge=1, le=MAX_DIAMETER_MM)
+    bore_diameter_mm: float = num(ge=1, le=MAX_DIAMETER_MM)
     material: str = "steel"
 
 
@@ -94,11 +132,11 @@ class Spacer:
 class Table:
     """Table block above the nuts; it houses nut 1 over [x_start, x_start + length]."""
 
-    x_start_mm: float = num()
-    length_mm: float = num(gt=0)
-    width_mm: float = num(gt=0, doc="extent in y, centred on the axis")
-    bottom_z_mm: float = num(doc="lower face, below the axis (negative)")
-    top_z_mm: float = num(gt=0, doc="upper face above the axis")
+    x_start_mm: float = num(ge=0, le=MAX_LENGTH_MM)
+    length_mm: float = num(ge=1, le=MAX_LENGTH_MM)
+    width_mm: float = num(ge=1, le=MAX_TABLE_MM, doc="extent in y, centred on the axis")
+    bottom_z_mm: float = num(ge=-MAX_TABLE_MM, lt=0, doc="lower face, below the axis (negative)")
+    top_z_mm: float = num(gt=0, le=MAX_TABLE_MM, doc="upper face above the axis")
     material: str = "steel"
 
 
@@ -106,14 +144,16 @@ class Table:
 class BearingHousing:
     """A ring around a bearing seat of the screw (the bearing and its housing lumped)."""
 
-    outer_diameter_mm: float = num(gt=0)
-    length_mm: float = num(gt=0)
+    outer_diameter_mm: float = num(ge=1, le=MAX_DIAMETER_MM)
+    length_mm: float = num(ge=1, le=MAX_LENGTH_MM)
     material: str = "steel"
 
 
 @dataclass(frozen=True)
 class Contact:
-    contact_angle_deg: float = num(45.0, gt=0, lt=90)
+    contact_angle_deg: float = num(
+        45.0, ge=15, le=75, doc="ball screws 40-50 deg, angular-contact bearings 15-40 deg (Harris)"
+    )
     screw_conformity: float = num(0.54, gt=0.5, le=0.7, doc="groove radius / ball diameter")
     nut_conformity: float = num(0.54, gt=0.5, le=0.7, doc="groove radius / ball diameter")
     contact_angle_model: str = choice("fixed", options=("fixed", "varying"))
@@ -121,30 +161,38 @@ class Contact:
 
 @dataclass(frozen=True)
 class Preload:
-    force_N: float = num(gt=0, doc="axial preload carried by each nut at zero external load")
+    force_N: float = num(
+        ge=1,
+        le=MAX_FORCE_N,
+        doc="axial preload carried by each nut at zero external load (typically 2-10 % of the dynamic load rating)",
+    )
 
 
 @dataclass(frozen=True)
 class FrictionTorqueCurve:
-    rpm: tuple[float, ...] = seq(ge=0)
-    torque_Nm: tuple[float, ...] = seq(ge=0)
+    rpm: tuple[float, ...] = seq(ge=0, le=MAX_RPM)
+    torque_Nm: tuple[float, ...] = seq(
+        ge=0, le=100, doc="drag torque; a 40 mm preloaded screw ~0.5 Nm, the largest screws ~10 Nm"
+    )
 
 
 @dataclass(frozen=True)
 class Operation:
-    rpm: float = num(ge=0, le=20000)
+    rpm: float = num(ge=0, le=MAX_RPM, doc="screw speed; d0 x n of ball screws stays below ~200,000 mm/min")
     ambient_C: float = num(20.0, ge=-50, le=100)
     reference_temperature_C: float | None = opt(
         ge=-50, le=100, doc="temperature at which the preload was set (default: ambient)"
     )
     friction_torque: FrictionTorqueCurve | None = None
-    friction_coefficient: float | None = opt(ge=0, le=1, doc="mu in M = F_n mu r_c (eq. 3.6)")
-    action_radius_mm: float | None = opt(gt=0, doc="r_c in eq. 3.6 (default: d0 / 2)")
+    friction_coefficient: float | None = opt(
+        ge=0, le=0.1, doc="mu in M = F_n mu r_c (eq. 3.6); rolling ball screws 0.002-0.01 (Olaru et al.)"
+    )
+    action_radius_mm: float | None = opt(ge=0.5, le=MAX_DIAMETER_MM, doc="r_c in eq. 3.6 (default: d0 / 2)")
     heat_partition_nut: float = num(0.5, ge=0, le=1, doc="share Q_n / Q_ns (eq. 3.4)")
-    stroke_mm: float = num(0.0, ge=0, doc="travel of the nut pair, centred on its position")
-    bearing_heat_fixed_W: float = num(0.0, ge=0)
-    bearing_heat_floating_W: float = num(0.0, ge=0)
-    heat_pad_W: float = num(0.0, ge=0, doc="heating mat on the table top (reference sec. 6.2)")
+    stroke_mm: float = num(0.0, ge=0, le=MAX_LENGTH_MM, doc="travel of the nut pair, centred on its position")
+    bearing_heat_fixed_W: float = num(0.0, ge=0, le=MAX_HEAT_W)
+    bearing_heat_floating_W: float = num(0.0, ge=0, le=MAX_HEAT_W)
+    heat_pad_W: float = num(0.0, ge=0, le=MAX_HEAT_W, doc="heating mat on the table top (reference sec. 6.2)")
 
     @property
     def ref_temperature_C(self) -> float:
@@ -155,52 +203,58 @@ class Operation:
 class Convection:
     """Convection per surface group: a correlation name or a fixed h in W/(m2 K)."""
 
-    screw: float | str = choice("rotating_cylinder", options=CONVECTION_CORRELATIONS)
-    nuts: float | str = choice("combined", options=CONVECTION_CORRELATIONS)
-    other: float | str = choice("free", options=CONVECTION_CORRELATIONS)
+    screw: float | str = choice("rotating_cylinder", options=CONVECTION_CORRELATIONS, **H_BOUNDS)
+    nuts: float | str = choice("combined", options=CONVECTION_CORRELATIONS, **H_BOUNDS)
+    other: float | str = choice("free", options=CONVECTION_CORRELATIONS, **H_BOUNDS)
 
 
 @dataclass(frozen=True)
 class Air:
-    conductivity_W_per_mK: float = num(0.0262, gt=0)
-    kinematic_viscosity_m2_per_s: float = num(1.57e-5, gt=0)
-    prandtl: float = num(0.71, gt=0)
+    conductivity_W_per_mK: float = num(0.0262, ge=0.01, le=0.1, doc="air 0.022-0.045 at -50..300 C (Incropera A.4)")
+    kinematic_viscosity_m2_per_s: float = num(
+        1.57e-5, ge=5e-6, le=1e-4, doc="air 0.9e-5-4.9e-5 at -50..300 C (Incropera, Table A.4)"
+    )
+    prandtl: float = num(0.71, ge=0.5, le=1.0, doc="air 0.68-0.72 (Incropera, Table A.4)")
 
 
 @dataclass(frozen=True)
 class Thermal:
-    nut_screw_conductance_W_per_m2K: float = num(gt=0, doc="per unit nut-bore area (DESIGN 3.3)")
-    nut_table_conductance_W_per_m2K: float | None = opt(gt=0, doc="absent: bonded")
-    spacer_nut_conductance_W_per_m2K: float | None = opt(gt=0, doc="absent: bonded")
-    bearing_screw_conductance_W_per_m2K: float | None = opt(gt=0, doc="absent: bonded")
+    nut_screw_conductance_W_per_m2K: float = num(**G_BOUNDS, doc="per unit nut-bore area (DESIGN 3.3)")
+    nut_table_conductance_W_per_m2K: float | None = opt(**G_BOUNDS, doc="absent: bonded")
+    spacer_nut_conductance_W_per_m2K: float | None = opt(**G_BOUNDS, doc="absent: bonded")
+    bearing_screw_conductance_W_per_m2K: float | None = opt(**G_BOUNDS, doc="absent: bonded")
     convection: Convection = field(default_factory=Convection)
     radiation: bool = True
     air: Air = field(default_factory=Air)
     max_iterations: int = num(30, ge=1, le=1000)
-    tolerance_K: float = num(1e-6, gt=0)
+    tolerance_K: float = num(1e-6, ge=1e-7, le=1, doc="fixed-point change; below 1e-7 K round-off decides")
 
 
 @dataclass(frozen=True)
 class Mesh:
-    size_mm: float = num(gt=0, doc="global target element size")
-    nut_size_mm: float = num(gt=0, doc="element size at the nuts and the screw under them")
+    size_mm: float = num(ge=0.1, le=1000, doc="global target element size (estimated element count limited)")
+    nut_size_mm: float = num(ge=0.1, le=1000, doc="element size at the nuts and the screw under them")
     threads: int = num(1, ge=1, le=64, doc="gmsh threads (1 keeps meshes reproducible)")
 
 
 @dataclass(frozen=True)
 class Beam:
-    element_size_mm: float = num(gt=0, doc="bar element length away from the balls")
+    element_size_mm: float = num(ge=0.1, le=1000, doc="bar element length away from the balls")
     bodies: str = choice("elastic", options=("elastic", "rigid"))
-    fixed_bearing_stiffness_N_per_um: float | None = opt(gt=0, doc="absent: rigid support")
+    fixed_bearing_stiffness_N_per_um: float | None = opt(
+        ge=1, le=1e6, doc="absent: rigid support; angular-contact pairs 100-2000 N/um"
+    )
     thermal_increments: int = num(10, ge=1, le=1000)
-    max_newton_iterations: int = num(50, ge=1)
-    tolerance_N: float = num(1e-6, gt=0)
+    max_newton_iterations: int = num(50, ge=1, le=1000)
+    tolerance_N: float = num(1e-6, ge=1e-9, le=10, doc="Newton residual; below 1e-9 N round-off decides")
     radial_thermal_growth: bool = False  # radial growth of screw, nuts and balls in the ball approach
 
 
 @dataclass(frozen=True)
 class Loads:
-    force_N: tuple[float, ...] = seq(doc="external axial load steps on nut 1")
+    force_N: tuple[float, ...] = seq(
+        ge=-MAX_FORCE_N, le=MAX_FORCE_N, doc="external axial load steps on nut 1, each value once"
+    )
     thermal: bool = True
 
 
@@ -208,14 +262,16 @@ class Loads:
 class TemperatureSensor:
     name: str
     component: str = choice(options=("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating"))
-    x_mm: float = num()
+    x_mm: float = num(ge=0, le=MAX_LENGTH_MM)
 
 
 @dataclass(frozen=True)
 class Sensors:
-    displacement_x_mm: float | None = opt(doc="where nut 1 to screw displacement is read")
+    displacement_x_mm: float | None = opt(ge=0, le=MAX_LENGTH_MM, doc="where nut 1 to screw displacement is read")
     temperature: tuple[TemperatureSensor, ...] = seq(tuple)
 
+
+MAX_NAME = 200  # characters of the spec's, a material's and a sensor's name
 
 PART_NAMES = ("screw", "nut1", "nut2", "spacer", "table", "bearing_fixed", "bearing_floating")
 
