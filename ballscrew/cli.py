@@ -1,7 +1,8 @@
 """The ``ballscrew`` command line: a thin layer over the Python API.
 
-``main(argv)`` returns an exit code: 0 success, 2 bad input (spec or measurements; one line on
-stderr naming the field), 1 an internal failure (the stage is named).
+``main(argv)`` returns an exit code: 0 success, 2 bad input (spec, measurements, options or an
+output path that must not be replaced; one line on stderr naming the field), 1 a failed solve or
+an internal failure (the stage is named), 130 on Ctrl-C (SIGINT), 143 on SIGTERM.
 """
 
 from __future__ import annotations
@@ -18,14 +19,15 @@ log = logging.getLogger("ballscrew")
 def _cmd_cad(args) -> int:
     from ballscrew import spec as spec_mod
     from ballscrew.pipeline.errors import StageError
-    from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.pipeline.outdir import atomic_output_dir, check_target
 
     s = spec_mod.load(args.spec)  # bad input fails here, before any output exists
+    check_target(args.out, (args.spec,))
     from cad import build_assembly, export_step, part_volumes_mm3
 
     try:
         assembly = build_assembly(s)
-        with atomic_output_dir(args.out) as tmp:
+        with atomic_output_dir(args.out, (args.spec,)) as tmp:
             export_step(assembly, tmp / "assembly.step")
     except (InputError, KeyboardInterrupt):
         raise
@@ -75,30 +77,56 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns its exit code (0, 1, 2, 130 on SIGINT, 143 on SIGTERM)."""
+    from ballscrew import signals
+
+    with signals.handling():  # before the heavy imports of build_parser and the commands
+        try:
+            return _main(argv)
+        except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (signals.Terminated)
+            what = "terminated" if isinstance(exc, signals.Terminated) else "interrupted"
+            print(f"{what}; no output written, the previous output kept", file=sys.stderr)
+            return signals.exit_code(exc)
+        except Exception as exc:
+            # an interrupt a library turned into its own error: numpy's "ImportError:
+            # initialization failed" when Ctrl-C hits the import of an extension module
+            stop = signals.interrupt_behind(exc)
+            if stop is None:
+                raise
+            print("interrupted; no output written", file=sys.stderr)
+            return signals.exit_code(stop)
+
+
+def _main(argv) -> int:
+    from ballscrew import scratch, signals
+
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    scratch.sweep_temp()  # scratch folders of ballscrew processes killed earlier (SIGKILL)
     try:
         return int(args.func(args) or 0)
-    except (InputError, FileNotFoundError) as exc:
+    except Exception as exc:
+        if signals.interrupt_behind(exc) is not None:
+            raise  # main reports the interrupt, whatever a library wrapped it in
+        return _report(exc)
+
+
+def _report(exc: Exception) -> int:
+    """Print one line for ``exc``; its exit code: 2 bad input, 1 a failed solve or a defect of ours."""
+    if isinstance(exc, (InputError, FileNotFoundError)):
         # bad input: every input check of the project raises an InputError (ballscrew.errors)
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except SolveError as exc:
+    if isinstance(exc, SolveError):
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("interrupted; no output written", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a defect of ours, never reported as bad input
-        log.debug("internal error", exc_info=True)
-        print(
-            f"internal error ({type(exc).__name__}): {_one_line(exc)}; please report it with the input", file=sys.stderr
-        )
-        return 1
+    log.debug("internal error", exc_info=exc)  # a defect of ours, never reported as bad input
+    print(f"internal error ({type(exc).__name__}): {_one_line(exc)}; please report it with the input", file=sys.stderr)
+    return 1
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ Steps (all inside one gmsh session):
 from __future__ import annotations
 
 import logging
-import tempfile
 import time
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import gmsh
 import numpy as np
 
 import cad
+from ballscrew import scratch
 from cad.roles import Face, RoleRules
 
 from . import mesh_gmsh as g
@@ -229,8 +229,8 @@ def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = No
     rules = RoleRules(spec)
     t0 = time.perf_counter()
     assy = cad.build_assembly(spec) if assembly is None else assembly
-    with tempfile.TemporaryDirectory(prefix="ballscrew_mesh_") as tmp, g.gmsh_session(threads=spec.mesh.threads):
-        step = cad.export_step(assy, Path(tmp) / "assembly.step")
+    with scratch.temporary_directory("ballscrew_mesh_") as tmp, g.gmsh_session(threads=spec.mesh.threads):
+        step = cad.export_step(assy, tmp / "assembly.step")
         part_vols = _fragment(_import_parts(step, spec.parts))
         vol_part = {t: p for p, tags in part_vols.items() for t in tags}
         roles, faces = _classify(rules, vol_part)

@@ -14,17 +14,22 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# the utilities under every layer: strict JSON, scratch folders, signal handling (no project imports)
+BASE = {"ballscrew.errors", "ballscrew.jsonio", "ballscrew.scratch", "ballscrew.signals"}
 # layer -> the project layers it may import (besides itself)
 ALLOWED = {
     "ballscrew.errors": set(),
-    "ballscrew.spec": {"ballscrew.errors"},
-    "ballscrew.physics": {"ballscrew.errors", "ballscrew.spec"},
-    "cad": {"ballscrew.errors", "ballscrew.spec"},
-    "fem3d": {"ballscrew.errors", "ballscrew.spec", "ballscrew.physics", "cad"},
-    "reduce": {"ballscrew.errors"},
-    "beam": {"ballscrew.errors", "ballscrew.spec", "ballscrew.physics"},
-    "ballscrew.pipeline": {
-        "ballscrew.errors",
+    "ballscrew.jsonio": set(),
+    "ballscrew.scratch": set(),
+    "ballscrew.signals": set(),
+    "ballscrew.spec": BASE,
+    "ballscrew.physics": BASE | {"ballscrew.spec"},
+    "cad": BASE | {"ballscrew.spec"},
+    "fem3d": BASE | {"ballscrew.spec", "ballscrew.physics", "cad"},
+    "reduce": BASE,
+    "beam": BASE | {"ballscrew.spec", "ballscrew.physics"},
+    "ballscrew.pipeline": BASE
+    | {
         "ballscrew.spec",
         "ballscrew.physics",
         "cad",
@@ -33,8 +38,8 @@ ALLOWED = {
         "beam",
         "ballscrew",
     },
-    "ballscrew.gap": {
-        "ballscrew.errors",
+    "ballscrew.gap": BASE
+    | {
         "ballscrew.spec",
         "ballscrew.physics",
         "cad",

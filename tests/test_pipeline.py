@@ -16,6 +16,7 @@ from ballscrew import spec as spec_mod
 from ballscrew.cli import main
 from ballscrew.pipeline import run as prun
 from ballscrew.pipeline.errors import StageError
+from ballscrew.pipeline.outdir import write_marker
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "examples" / "reference_bench.toml"
@@ -132,9 +133,11 @@ def test_changed_rpm_resolves_thermal_but_not_mesh(first_run):
 
 
 def _existing(tmp_path):
+    """A previous output folder (with the marker that lets a run replace it)."""
     out = tmp_path / "out"
     out.mkdir()
     (out / "summary.json").write_text('{"previous": true}')
+    write_marker(out)
     return out
 
 

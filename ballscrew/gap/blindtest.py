@@ -10,12 +10,12 @@ verdict is ``none``.
 from __future__ import annotations
 
 import logging
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ballscrew import scratch
 from ballscrew.errors import InputError
 
 from . import effects as fx
@@ -155,7 +155,7 @@ def run_blindtest(
     plan = [e for e in ids for _ in range(trials_per_effect)] + [NONE] * null_trials
     order = rng.permutation(len(plan))
     result = BlindResult()
-    with tempfile.TemporaryDirectory(prefix="blindtest-") as tmp:
+    with scratch.temporary_directory("blindtest-") as tmp:
         for k, i in enumerate(order):
             truth = plan[i]
             t0 = time.perf_counter()

@@ -14,10 +14,14 @@ import tomllib
 from pathlib import Path
 
 from ballscrew import jsonio
+from ballscrew.argtypes import choices_list, integer, number
 from ballscrew.errors import InputError
+
+from .effects import EFFECT_IDS
 
 log = logging.getLogger(__name__)
 
+effect_ids = choices_list(EFFECT_IDS, "effect id")
 DEFAULT_SPEC = Path(__file__).resolve().parents[2] / "examples" / "reference_bench.toml"
 
 
@@ -40,7 +44,7 @@ def _perturbations(items) -> dict:
 
 def cmd_diagnose(args) -> int:
     from ballscrew import spec as spec_mod
-    from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.pipeline.outdir import atomic_output_dir, check_target
 
     from .diagnose import diagnose
     from .measurements import load_campaign
@@ -48,12 +52,14 @@ def cmd_diagnose(args) -> int:
 
     s = spec_mod.load(args.spec)
     camp = load_campaign(args.measured, s)
-    effects = tuple(args.effects.split(",")) if args.effects else None
+    inputs = (args.spec, args.measured)
+    check_target(args.out, inputs)  # before the diagnosis, not after it
+    effects = args.effects
     kw = {"dx_mm": args.dx_mm, "heldout": not args.no_heldout, "backend": args.backend, "verify": args.verify}
     if effects:
         kw["effect_ids"] = effects
     d = diagnose(s, camp, **kw)
-    with atomic_output_dir(args.out) as tmp:
+    with atomic_output_dir(args.out, inputs) as tmp:
         write_report(tmp, d, camp, s.name, plots=not args.no_plots)
     top = d.ranking[0]
     print(f"verdict: {d.verdict}" + (f" ({', '.join(d.best)})" if d.best else ""))
@@ -70,7 +76,7 @@ def cmd_diagnose(args) -> int:
 
 def cmd_synth(args) -> int:
     from ballscrew import spec as spec_mod
-    from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.pipeline.outdir import atomic_output_dir, check_file_target, check_target
 
     from .effects import parse_assignment
     from .synth import synthesize, write_synth
@@ -83,6 +89,9 @@ def cmd_synth(args) -> int:
     perturb = _perturbations(args.perturb)
     for path, value in perturb.items():
         s.with_value(path, value)  # validate early: SpecError names the field
+    out = check_target(args.out, (args.spec,))
+    if args.truth:
+        truth = check_file_target(args.truth, (args.spec, out), option="--truth")
     r = synthesize(
         s,
         effects or None,
@@ -93,10 +102,10 @@ def cmd_synth(args) -> int:
         jitter=not args.no_jitter,
         backend=args.backend,
     )
-    with atomic_output_dir(args.out) as tmp:
+    with atomic_output_dir(args.out, (args.spec,)) as tmp:
         write_synth(tmp, r)
     if args.truth:
-        jsonio.write(args.truth, r.truth)
+        jsonio.write(truth, r.truth)
     print(
         f"wrote {args.out}: {len(r.campaign.tests)} tests, {len(r.campaign.temperatures)} temperatures, "
         f"{len(r.campaign.displacement)} load steps"
@@ -106,11 +115,14 @@ def cmd_synth(args) -> int:
 
 def cmd_blindtest(args) -> int:
     from ballscrew import spec as spec_mod
+    from ballscrew.pipeline.outdir import check_file_target
 
     from .blindtest import run_blindtest
 
     s = spec_mod.load(args.spec)
-    ids = tuple(args.effects.split(",")) if args.effects else None
+    ids = args.effects
+    if args.json:
+        check_file_target(args.json, (args.spec,), option="--json")
 
     def progress(t):
         print(
@@ -157,8 +169,17 @@ def add_subcommands(sub) -> None:
     d.add_argument("spec", help="spec file (TOML)")
     d.add_argument("--measured", required=True, help="measurement folder (DESIGN 4.1); a path, required")
     d.add_argument("--out", required=True, help="report folder, replaced atomically; a path, required")
-    d.add_argument("--dx-mm", type=float, default=10.0, help="largest thermal cell of the reduced diagnosis model [mm]")
-    d.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)")
+    d.add_argument(
+        "--dx-mm",
+        type=number(0.5, 200.0),
+        default=10.0,
+        help="largest thermal cell of the reduced diagnosis model [mm]",
+    )
+    d.add_argument(
+        "--effects",
+        type=effect_ids,
+        help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)",
+    )
     d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check (flag, no unit)")
     d.add_argument(
         "--backend",
@@ -196,11 +217,25 @@ def add_subcommands(sub) -> None:
         help="change a spec field of the truth, VALUE in the unit its name ends with, e.g. [mm] for "
         "nut1.length_mm (repeatable; None: no change)",
     )
-    s.add_argument("--seed", type=int, default=0, help="seed of the noise and nuisance draws (integer, no unit)")
+    s.add_argument(
+        "--seed", type=integer(0, 2**32 - 1), default=0, help="seed of the noise and nuisance draws (integer, no unit)"
+    )
     s.add_argument("--out", required=True, help="measurement folder to write; a path, required")
     s.add_argument("--truth", help="file recording the hidden truth (JSON path; None: not written)")
-    s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K", help="std of the temperature noise [K]")
-    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um", help="std of the displacement noise [um]")
+    s.add_argument(
+        "--noise-K",
+        type=number(0.0, 5.0),
+        default=0.05,
+        dest="noise_K",
+        help="std of the temperature noise [K], 0 to 5",
+    )
+    s.add_argument(
+        "--noise-um",
+        type=number(0.0, 10.0),
+        default=0.02,
+        dest="noise_um",
+        help="std of the displacement noise [um], 0 to 10",
+    )
     s.add_argument(
         "--no-jitter", action="store_true", help="keep the nuisance parameters at their nominal values (flag, no unit)"
     )
@@ -217,13 +252,25 @@ def add_subcommands(sub) -> None:
         "blindtest", help="hidden effects through synth and diagnose: confusion matrix", formatter_class=fmt
     )
     b.add_argument("--spec", default=str(DEFAULT_SPEC), help="spec the trials run on (TOML path)")
-    b.add_argument("--trials", type=int, default=3, help="trials per effect (count)")
-    b.add_argument("--null", type=int, default=6, help="null trials, no effect hidden (count)")
+    b.add_argument("--trials", type=integer(1, 1000), default=3, help="trials per effect (count)")
+    b.add_argument("--null", type=integer(0, 1000), default=6, help="null trials, no effect hidden (count)")
     b.add_argument(
-        "--seed", type=int, default=0, help="seed of the draws of effects, magnitudes and noise (integer, no unit)"
+        "--seed",
+        type=integer(0, 2**32 - 1),
+        default=0,
+        help="seed of the draws of effects, magnitudes and noise (integer, no unit)",
     )
-    b.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)")
-    b.add_argument("--dx-mm", type=float, default=10.0, help="largest thermal cell of the reduced diagnosis model [mm]")
+    b.add_argument(
+        "--effects",
+        type=effect_ids,
+        help="comma-separated subset of the catalogue's effect ids (no unit; None: all ten)",
+    )
+    b.add_argument(
+        "--dx-mm",
+        type=number(0.5, 200.0),
+        default=10.0,
+        help="largest thermal cell of the reduced diagnosis model [mm]",
+    )
     b.add_argument(
         "--backend",
         choices=backends,
@@ -236,18 +283,25 @@ def add_subcommands(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Standalone entry: the three gap commands, exit 2 on bad input."""
-    p = argparse.ArgumentParser(prog="ballscrew-gap")
-    p.add_argument("--verbose", "-v", action="store_true")
-    sub = p.add_subparsers(dest="command", required=True)
-    add_subcommands(sub)
-    args = p.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
-    try:
-        return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
+    """Standalone entry: the three gap commands, with the exit codes of ``ballscrew`` (2 bad input,
+    1 a failed solve or a defect of ours, 130/143 on SIGINT/SIGTERM)."""
+    from ballscrew import signals
+    from ballscrew.cli import _report
+
+    with signals.handling():
+        p = argparse.ArgumentParser(prog="ballscrew-gap")
+        p.add_argument("--verbose", "-v", action="store_true")
+        sub = p.add_subparsers(dest="command", required=True)
+        add_subcommands(sub)
+        args = p.parse_args(argv)
+        logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
+        try:
+            return int(args.func(args) or 0)
+        except KeyboardInterrupt as exc:
+            print("interrupted; no output written", file=sys.stderr)
+            return signals.exit_code(exc)
+        except Exception as exc:
+            return _report(exc)
 
 
 if __name__ == "__main__":

@@ -2,19 +2,24 @@
 
 A stage's key is the hash of exactly the spec sections it reads (plus a per-stage code version),
 so a rerun with an unchanged spec reuses the mesh and the field, and a changed load step reuses
-everything up to the beam.  Entries are written atomically (temporary folder, then rename).
+everything up to the beam.  Entries are written atomically (temporary folder, then rename), carry
+checksums of their files, and an incomplete or corrupted entry is a miss that is replaced.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import logging
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
+from ballscrew import jsonio, scratch, signals
 from ballscrew.spec._fields import to_dict
+
+log = logging.getLogger(__name__)
 
 # bump when a stage's numerics change so stale entries are not reused
 STAGE_VERSIONS = {"mesh": 1, "thermal": 1}
@@ -74,32 +79,106 @@ def stage_key(spec, stage: str, sections: tuple[str, ...]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _can_write(root: Path) -> bool:
+    p = root
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p.is_dir() and os.access(p, os.W_OK | os.X_OK) and (not root.exists() or os.access(root, os.W_OK))
+
+
 class StageCache:
-    """Folder-per-entry cache: ``root/<stage>/<key>/``."""
+    """Folder-per-entry cache: ``root/<stage>/<key>/``.
+
+    An entry is complete when its ``COMPLETE`` file lists the SHA-256 of each of its files; an
+    entry without it, with a file missing or changed, or one its reader fails on is a miss: it is
+    removed and recomputed.  A cache folder that cannot be written is used read-only (a warning).
+    """
 
     def __init__(self, root: str | Path | None):
         self.root = Path(root) if root is not None else None
+        self.writable = self.root is not None and _can_write(self.root)
+        if self.root is not None and not self.writable:
+            log.warning("stage cache %s is not writable: reusing its entries, storing none", self.root)
 
     def lookup(self, stage: str, key: str) -> Path | None:
+        """The entry's folder if it is complete and intact, else None."""
         if self.root is None:
             return None
         p = self.root / stage / key
-        return p if (p / "COMPLETE").exists() else None
+        try:
+            sums = json.loads((p / "COMPLETE").read_text(encoding="utf-8"))
+            intact = isinstance(sums, dict) and all(_sha256(p / f) == h for f, h in sums.items())
+        except (OSError, ValueError):
+            intact = False
+        if not intact:
+            if p.exists():
+                log.warning("cache entry %s is incomplete or corrupted: recomputing it", p)
+                self.discard(stage, key)
+            return None
+        return p
+
+    def load(self, stage: str, key: str, reader):
+        """``reader(entry)`` of an intact entry; None (and the entry removed) if it fails."""
+        entry = self.lookup(stage, key)
+        if entry is None:
+            return None
+        try:
+            return reader(entry)
+        except Exception as exc:  # an unreadable entry is a miss, never a failed run
+            log.warning("cache entry %s unreadable (%s: %s): recomputing it", entry, type(exc).__name__, exc)
+            self.discard(stage, key)
+            return None
+
+    def discard(self, stage: str, key: str) -> None:
+        """Remove an entry (moved aside first, so a reader never sees half of it)."""
+        if not self.writable:
+            return
+        final = self.root / stage / key
+        trash = scratch.mkdtemp(f".{key}.", dir=final.parent)
+        with contextlib.suppress(OSError):
+            os.replace(final, trash / "entry")
+        shutil.rmtree(trash, ignore_errors=True)
 
     def store(self, stage: str, key: str, write) -> Path | None:
-        """Call ``write(folder)`` into a temporary folder and publish it as the entry."""
-        if self.root is None:
+        """Call ``write(folder)`` into a temporary folder and publish it as the entry.
+
+        Returns the entry, or None when there is no cache, it is read-only or storing failed
+        (logged; the run goes on without the entry).
+        """
+        if not self.writable:
             return None
         final = self.root / stage / key
-        final.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
+        try:
+            final.parent.mkdir(parents=True, exist_ok=True)
+            scratch.sweep(final.parent, (".",))
+            tmp = scratch.mkdtemp(f".{key}.", dir=final.parent)
+        except OSError as exc:
+            log.warning("stage cache %s: cannot store (%s)", self.root, exc)
+            return None
         try:
             write(tmp)
-            (tmp / "COMPLETE").write_text("ok\n")
-            if final.exists():
-                shutil.rmtree(final, ignore_errors=True)
-            os.replace(tmp, final)
-        except BaseException:
+            sums = {f.name: _sha256(f) for f in sorted(tmp.iterdir()) if f.is_file()}
+            jsonio.write(tmp / "COMPLETE", sums)
+            with signals.deferred():
+                if final.exists():
+                    self.discard(stage, key)
+                try:
+                    os.replace(tmp, final)
+                except OSError:  # another process published the same entry meanwhile: keep theirs
+                    shutil.rmtree(tmp, ignore_errors=True)
+        except KeyboardInterrupt:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
+        except Exception as exc:
+            shutil.rmtree(tmp, ignore_errors=True)
+            log.warning("stage cache %s: storing %s/%s failed (%s: %s)", self.root, stage, key, type(exc).__name__, exc)
+            return None
         return final

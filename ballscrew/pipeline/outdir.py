@@ -1,42 +1,260 @@
-"""Write an output folder atomically: into a temporary sibling, renamed into place at the end.
+"""Output folders: what ``--out`` may replace, and the atomic, locked replace itself.
 
-An error, an interrupt (Ctrl-C) or a failed solve leaves the previous folder as it was and no
-partial one (DESIGN 2).
+**What may be replaced.** ``--out`` names a folder. It is created when it does not exist; an
+existing one is replaced only when it is empty or a previous output of this tool: every output
+folder carries a marker file (:data:`MARKER`) listing the files written with it, and a folder with
+anything else in it (a file the user added, a file of another tool) is refused.  A file, a folder
+that is or holds an input of the command (the spec, the measurement folder, the stage cache) or
+the current folder is refused too, as is a place that cannot be written; each refusal is an
+:class:`OutputError` (exit 2) that says why, raised before any computation.
+
+**How it is replaced.** The outputs are written into a temporary sibling; at the end, under an
+exclusive lock (``fcntl.flock`` on ``.<name>.lock`` beside the target, so concurrent writers of
+one folder take turns), the target is checked again, moved aside and the new folder renamed into
+place, with SIGINT and SIGTERM held back over the renames.  An error, an interrupt or a failed
+solve leaves the previous folder as it was and no partial one (DESIGN 2).  The temporary names
+carry the process id, so folders of a process killed with SIGKILL are swept by the next writer.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import json
+import logging
 import os
 import shutil
-import tempfile
+import time
 from pathlib import Path
+
+from ballscrew import jsonio, scratch, signals
+from ballscrew.errors import InputError
+
+log = logging.getLogger(__name__)
+
+MARKER = ".ballscrew-output"
+LOCK_TIMEOUT_S = 120.0  # longest wait for another writer of the same folder
+_SHOWN = 3  # unexpected entries named in a refusal
+
+
+class OutputError(InputError):
+    """An output path that must not be written or replaced (CLI exit code 2)."""
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def chmod_umask(path: Path, mode: int = 0o777) -> None:
+    """Give ``path`` the mode a plain ``mkdir`` would (``mode & ~umask``; mkdtemp makes 0700)."""
+    os.chmod(path, mode & ~_umask())
+
+
+def _abs(p: str | Path) -> Path:
+    return Path(os.path.abspath(os.path.expanduser(str(p)))).resolve()
+
+
+def _within(inner: Path, outer: Path) -> bool:
+    return inner == outer or outer in inner.parents
+
+
+def _marker_files(folder: Path) -> set[str] | None:
+    try:
+        data = json.loads((folder / MARKER).read_text(encoding="utf-8"))
+        files = data["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return {str(f) for f in files} if isinstance(files, list) else None
+
+
+def _unexpected(folder: Path) -> list[str]:
+    """Entries of ``folder`` that are not listed in its marker (all of them without a marker)."""
+    listed = _marker_files(folder)
+    out = []
+    for root, dirs, files in os.walk(folder):
+        dirs.sort()
+        for name in sorted(files) + [d for d in dirs if os.path.islink(os.path.join(root, d))]:
+            rel = os.path.relpath(os.path.join(root, name), folder)
+            if rel != MARKER and (listed is None or rel not in listed):
+                out.append(rel)
+                if len(out) >= _SHOWN:
+                    return out
+    return out
+
+
+def _writable_ancestor(path: Path, say: str) -> Path:
+    """The nearest existing folder at or above ``path``; :class:`OutputError` if it is not writable."""
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    if not p.is_dir():
+        raise OutputError(f"{say}: lies inside the file {p}")
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise OutputError(f"{say}: {p} is not writable")
+    return p
+
+
+def check_target(target: str | Path, inputs=(), option: str = "--out") -> Path:
+    """The absolute path of ``target`` if it may be written or replaced; else :class:`OutputError`.
+
+    ``inputs`` are the paths the command reads (files or folders); the target may be neither one
+    of them nor hold one.  The check holds the target's lock (if its parent exists), so it never
+    sees a folder half-way through another writer's replace.
+    """
+    t = _abs(target)
+    if not t.parent.is_dir():
+        return _check(t, target, inputs, option)
+    with _locked(t):
+        return _check(t, target, inputs, option)
+
+
+def _check(t: Path, target, inputs, option: str) -> Path:
+    say = f"{option} {target}"
+    if t.exists() and not t.is_dir():
+        raise OutputError(f"{say}: is a file, not a folder; give a new or an output folder of ballscrew")
+    for inp in inputs or ():
+        if inp is not None and _within(_abs(inp), t):
+            raise OutputError(f"{say}: is or holds the input {inp}; replacing it would delete it")
+    if _within(Path.cwd().resolve(), t):
+        raise OutputError(f"{say}: is or holds the current folder; give a new folder or a previous output")
+    if t.is_dir():
+        extra = _unexpected(t)
+        if extra:
+            what = "a previous output of ballscrew" if (t / MARKER).exists() else "empty or an output of ballscrew"
+            raise OutputError(
+                f"{say}: holds {', '.join(map(repr, extra))}{' ...' if len(extra) >= _SHOWN else ''}, "
+                f"so it is not {what}; it is only replaced then (move your files or choose another folder)"
+            )
+    _writable_ancestor(t.parent, say)
+    if t.is_dir() and not os.access(t, os.W_OK | os.X_OK):
+        raise OutputError(f"{say}: {t} is not writable (its files could not be removed)")
+    return t
+
+
+def check_file_target(path: str | Path, inputs=(), *, option: str, kind: str = "json") -> Path:
+    """An output *file* (``--truth``, ``--json``, ``--output``): never an input or a folder; an existing
+    file is replaced only if it is of ``kind`` ("json" or "png"), as ballscrew writes them."""
+    p = _abs(path)
+    say = f"{option} {path}"
+    for inp in inputs or ():
+        if inp is not None and _within(_abs(inp), p):
+            raise OutputError(f"{say}: is or holds the input {inp}")
+    if p.is_dir():
+        raise OutputError(f"{say}: is a folder; give a file name")
+    if p.exists() and not _is_kind(p, kind):
+        raise OutputError(f"{say}: exists and is not a {kind.upper()} file; it is not replaced (choose another name)")
+    _writable_ancestor(p.parent, say)
+    return p
+
+
+def _is_kind(p: Path, kind: str) -> bool:
+    try:
+        if kind == "png":
+            with open(p, "rb") as fh:
+                return fh.read(8) == b"\x89PNG\r\n\x1a\n"
+        json.loads(p.read_text(encoding="utf-8"))
+        return True
+    except (OSError, ValueError):
+        return False
+
+
+def write_marker(folder: Path) -> None:
+    """List every file under ``folder`` in its marker (what a later replace may delete)."""
+    files = sorted(os.path.relpath(os.path.join(root, f), folder) for root, _, names in os.walk(folder) for f in names)
+    from ballscrew import __version__
+
+    jsonio.write(folder / MARKER, {"written_by": "ballscrew", "version": __version__, "files": files})
+
+
+def register_file(path: str | Path) -> None:
+    """Add ``path`` to the marker of the output folder it lies in, if that folder has one."""
+    p = _abs(path)
+    listed = _marker_files(p.parent)
+    if listed is not None and p.name not in listed:
+        write_marker(p.parent)
 
 
 @contextlib.contextmanager
-def atomic_output_dir(target: str | Path):
+def _locked(target: Path):
+    """Exclusive lock of ``target``'s writers: ``flock`` on ``.<name>.lock`` beside it, removed after."""
+    path = target.parent / f".{target.name}.lock"
+    deadline = time.monotonic() + LOCK_TIMEOUT_S
+    waited = False
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as exc:
+            raise OutputError(f"{target}: cannot create the lock {path} ({exc.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            if time.monotonic() > deadline:
+                raise OutputError(
+                    f"{target}: another process has been writing it for {LOCK_TIMEOUT_S:.0f} s (lock {path})"
+                ) from None
+            if not waited:
+                log.warning("waiting for another process writing %s", target)
+                waited = True
+            time.sleep(0.05)
+            continue
+        try:  # the holder before us may have removed the file: then lock the new one
+            same = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(fd)
+
+
+def _replace(tmp: Path, target: Path, inputs) -> Path | None:
+    """Under the lock: check ``target`` again, move it aside, rename ``tmp`` into place.
+
+    Returns the folder holding the previous output (to be removed), or None.
+    """
+    _check(target, target, inputs, "--out")  # another writer may have put something else there meanwhile
+    old = None
+    with signals.deferred():
+        if target.exists():
+            old = scratch.mkdtemp(f".{target.name}.old-", dir=target.parent)
+            os.replace(target, old / "previous")
+        try:
+            os.replace(tmp, target)
+        except BaseException:
+            if old is not None:
+                os.replace(old / "previous", target)
+            raise
+    return old
+
+
+@contextlib.contextmanager
+def atomic_output_dir(target: str | Path, inputs=()):
     """Yield a temporary folder beside ``target``; on success it replaces ``target``.
 
-    On any exception, including ``KeyboardInterrupt``, the temporary folder is removed and
-    ``target`` (if it existed) is untouched.
+    ``target`` is checked first (:func:`check_target`, :class:`OutputError`).  On any exception,
+    including ``KeyboardInterrupt`` and SIGTERM, the temporary folder is removed and ``target``
+    (if it existed) is untouched.
     """
-    target = Path(target).resolve()
+    target = check_target(target, inputs)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    scratch.sweep(target.parent, (f".{target.name}.tmp-", f".{target.name}.old-"))
+    tmp = scratch.mkdtemp(f".{target.name}.tmp-", dir=target.parent)
     old = None
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-        os.replace(target, old / "previous")
     try:
-        os.replace(tmp, target)
+        chmod_umask(tmp)
+        yield tmp
+        write_marker(tmp)
+        with _locked(target):
+            old = _replace(tmp, target, inputs)
     except BaseException:
-        if old is not None:
-            os.replace(old / "previous", target)
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     finally:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import tempfile
 import time
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -18,11 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from ballscrew import jsonio
+from ballscrew import scratch as scratch_mod
 from ballscrew import spec as spec_mod
 
 from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key
 from .errors import StageError
-from .outdir import atomic_output_dir
+from .outdir import atomic_output_dir, check_target
 
 log = logging.getLogger(__name__)
 
@@ -107,11 +107,11 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
     from fem3d.tetmesh import load_npz, save_npz
 
     key = stage_key(s, "mesh", MESH_SECTIONS)
-    entry = None if force else cache.lookup("mesh", key)
-    if entry is not None:
+    with clock.stage("mesh"):
+        mesh = None if force else cache.load("mesh", key, lambda entry: load_npz(entry / "mesh.npz"))
+    if mesh is not None:
         hits["cad"] = hits["mesh"] = True
-        with clock.stage("mesh"):
-            mesh = load_npz(entry / "mesh.npz")
+        entry = cache.root / "mesh" / key
         return mesh, entry / "assembly.step", entry / "mesh.msh"
     hits["cad"] = hits["mesh"] = False
 
@@ -161,21 +161,25 @@ def preload_normal_load_N(s, layout) -> dict:
     return {nut: np.asarray(ref.ball_normal_load_N[nut][0]) for nut in ("nut1", "nut2")}
 
 
+def _read_thermal_entry(entry: Path):
+    with np.load(entry / "field.npz") as z:
+        T = z["T_C"]
+    hb = json.loads((entry / "heat_balance.json").read_text())
+    info = json.loads((entry / "info.json").read_text())
+    return T, hb, info
+
+
 def _stage_thermal(s, mesh, F_n_N: dict, cache: StageCache, force: bool, clock: _Clock, hits: dict):
     from fem3d import problem as fproblem
     from fem3d import thermal as fthermal
 
     total = sum(float(np.sum(v)) for v in F_n_N.values())
     key = stage_key(s, "thermal", THERMAL_SECTIONS) + f"-{total:.9e}"
-    entry = None if force else cache.lookup("thermal", key)
-    if entry is not None:
+    with clock.stage("thermal"):
+        found = None if force else cache.load("thermal", key, _read_thermal_entry)
+    if found is not None:
         hits["thermal"] = True
-        with clock.stage("thermal"):
-            with np.load(entry / "field.npz") as z:
-                T = z["T_C"]
-            hb = json.loads((entry / "heat_balance.json").read_text())
-            info = json.loads((entry / "info.json").read_text())
-        return T, hb, info
+        return found
     hits["thermal"] = False
     with clock.stage("thermal"):
         prob = _wrap("thermal", fproblem.problem_from_spec, s, mesh, ball_normal_load_N=F_n_N)
@@ -289,7 +293,8 @@ def run(
     Parameters
     ----------
     spec : Spec or path
-    out : folder for the outputs of DESIGN 4, replaced atomically (None: compute only)
+    out : folder for the outputs of DESIGN 4, replaced atomically (None: compute only); only a new,
+        empty or previous output folder is replaced (:mod:`pipeline.outdir`)
     cache_dir : stage cache folder; "default" = $BALLSCREW_CACHE or ~/.cache/ballscrew; None = off
     force : recompute every stage, ignoring the cache
     progress : callable(stage, status, seconds) or None
@@ -298,18 +303,22 @@ def run(
     Raises
     ------
     SpecError : bad spec (the field is named)
+    OutputError : ``out`` must not be replaced (a file, an input, a folder of the user's)
     StageError : a stage failed or did not converge (the stage is named); nothing is written
     """
     s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec  # bad input fails first
     cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    inputs = (spec if isinstance(spec, (str, Path)) else None, cache.root)
+    if out is not None:
+        check_target(out, inputs)  # a folder that must not be replaced fails before the computation
     clock = _Clock(progress)
     hits: dict = {}
 
-    with tempfile.TemporaryDirectory(prefix="ballscrew-run-") as scratch:
-        return _run(s, out, cache, force, clock, hits, render, Path(scratch))
+    with scratch_mod.temporary_directory("ballscrew-run-") as scratch:
+        return _run(s, out, cache, force, clock, hits, render, scratch, inputs)
 
 
-def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
+def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) -> RunResult:
     import beam
     from reduce import reduce_field
 
@@ -339,7 +348,7 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
     summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
     result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits)
     if out is not None:
-        with atomic_output_dir(out) as tmp:
+        with atomic_output_dir(out, inputs) as tmp:
             with clock.stage("outputs"):
                 _wrap("outputs", write_outputs, result, tmp, step_path, msh_path, render)
             summary["timings_s"] = {k: round(v, 4) for k, v in clock.timings.items()}

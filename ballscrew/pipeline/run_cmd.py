@@ -7,6 +7,10 @@ import os
 import sys
 from pathlib import Path
 
+from ballscrew.argtypes import integer, number
+
+MIN_PX, MAX_PX = 64, 4096  # the off-screen render window (VTK aborts on huge windows)
+
 
 def _progress_printer(stream=None):
     """Stage lines on a terminal; silent in CI and when stderr is not a terminal."""
@@ -43,17 +47,28 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_render(args) -> int:
-    from . import plots
+    from ballscrew.errors import InputError
+
+    from . import outdir, plots
 
     folder = Path(args.dir)
     vtu = folder / "temperature.vtu"
-    if not vtu.exists():
-        raise FileNotFoundError(f"{vtu} not found: run `ballscrew run SPEC --out {folder}` first")
+    if not vtu.is_file():
+        raise InputError(f"{vtu}: not found; run `ballscrew run SPEC --out {folder}` first")
+    if args.clim and not args.clim[0] < args.clim[1]:
+        raise InputError(f"--clim {args.clim[0]:g} {args.clim[1]:g}: T_MIN_C must be below T_MAX_C")
     clip = None if args.clip == "none" else args.clip
     out = Path(args.output) if args.output else folder / "temperature_3d.png"
-    plots.render_temperature(
-        out, vtu, clip_normal=clip, clim=tuple(args.clim) if args.clim else None, window_size=tuple(args.size)
-    )
+    outdir.check_file_target(out, (vtu,), option="--output", kind="png")
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}.png")
+    try:
+        plots.render_temperature(
+            tmp, vtu, clip_normal=clip, clim=tuple(args.clim) if args.clim else None, window_size=tuple(args.size)
+        )
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    outdir.register_file(out)  # a view added to an output folder stays part of it
     print(f"wrote {out}")
     return 0
 
@@ -64,7 +79,11 @@ def add_subcommands(sub) -> None:
         "run", help="run CAD, mesh, thermal, reduction and beam; write every output", formatter_class=fmt
     )
     r.add_argument("spec", help="spec file (TOML; lengths in mm, forces in N, temperatures in C)")
-    r.add_argument("--out", required=True, help="output folder; replaced atomically at the end")
+    r.add_argument(
+        "--out",
+        required=True,
+        help="output folder; created, or replaced atomically at the end if empty or a previous output",
+    )
     r.add_argument("--force", action="store_true", help="recompute every stage, ignore the cache")
     r.add_argument("--cache", default=None, help="stage cache folder (none: $BALLSCREW_CACHE or ~/.cache/ballscrew)")
     r.add_argument("--no-cache", action="store_true", help="neither read nor write the stage cache")
@@ -79,13 +98,18 @@ def add_subcommands(sub) -> None:
     v.add_argument(
         "--clim",
         nargs=2,
-        type=float,
+        type=number(-273.15, 5000.0),
         metavar=("T_MIN_C", "T_MAX_C"),
         default=None,
         help="colour range in C (none: the data range)",
     )
     v.add_argument(
-        "--size", nargs=2, type=int, metavar=("WIDTH_PX", "HEIGHT_PX"), default=(1200, 700), help="image size in pixels"
+        "--size",
+        nargs=2,
+        type=integer(MIN_PX, MAX_PX),
+        metavar=("WIDTH_PX", "HEIGHT_PX"),
+        default=(1200, 700),
+        help=f"image size in pixels, {MIN_PX} to {MAX_PX} each",
     )
     v.add_argument("--output", default=None, help="PNG path (none: DIR/temperature_3d.png)")
     v.set_defaults(func=_cmd_render)
