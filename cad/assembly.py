@@ -14,6 +14,7 @@ import cadquery as cq
 from ballscrew.errors import SolveError
 
 from . import geometry as geo
+from . import step_text
 
 log = logging.getLogger(__name__)
 
@@ -128,11 +129,26 @@ def part_volumes_mm3(assembly: cq.Assembly) -> dict[str, float]:
 
 
 def export_step(assembly: cq.Assembly, path) -> Path:
-    """Write ``assembly`` as STEP (mm), keeping every part's name; returns the path."""
+    """Write ``assembly`` as STEP (mm), keeping every part's name; returns the path.
+
+    The file is reproducible (a constant time stamp, the styles in a fixed order) and names outside
+    ASCII are written with STEP's own escapes (:mod:`cad.step_text`), so they read back exactly.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ok = assembly.export(str(path), exportType="STEP", mode="default")
+    nodes = [assembly, *assembly.children]
+    names = {id(a): a.name for a in nodes}
+    tokens = {step_text.placeholder(n): n for n in names.values()}
+    try:
+        for a in nodes:
+            a.name = step_text.placeholder(a.name)
+        ok = assembly.export(str(path), exportType="STEP", mode="default")
+    finally:
+        for a in nodes:
+            a.name = names[id(a)]
     if ok is False or not path.is_file():
         raise OSError(f"STEP export to {path} failed")
+    text = path.read_text(encoding="latin-1")  # OCC writes ASCII; latin-1 keeps any byte as it is
+    path.write_text(step_text.canonical(text, tokens), encoding="latin-1")
     log.info("wrote %s (%d parts)", path, len(assembly.children))
     return path

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import logging
 import math
 from pathlib import Path
@@ -518,13 +519,15 @@ def test_warmer_screw_lowers_preload(bench):
     "changes, step",
     [
         ({"beam.max_newton_iterations": 1}, "reference state"),
-        ({"beam.max_newton_iterations": 3, "loads.force_N": [0.0, -1e6]}, "load step 1"),
+        ({"beam.max_newton_iterations": 3, "loads.force_N": (0.0, -1e6)}, "load step 1"),
     ],
 )
 def test_failed_solve_returns_no_numbers(bench, changes, step):
-    s = bench
+    # fewer Newton iterations than the spec allows (>= 3): built without validation, to force a failure
+    s = dataclasses.replace(bench, beam=dataclasses.replace(bench.beam, max_newton_iterations=1))
     for k, v in changes.items():
-        s = s.with_value(k, v)
+        section, name = k.split(".")
+        s = dataclasses.replace(s, **{section: dataclasses.replace(getattr(s, section), **{name: v})})
     r = beam.solve(s)
     assert not r.converged
     assert r.failed_step.startswith(step) and r.residual_N > s.beam.tolerance_N

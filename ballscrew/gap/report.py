@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,23 @@ from ballscrew import jsonio
 from .diagnose import Diagnosis
 from .effects import CATALOGUE
 from .measurements import Campaign
+
+
+def _code(text) -> str:
+    """``text`` as a Markdown code span: a fence longer than any backtick run inside, one line."""
+    text = " ".join(str(text).split())
+    runs = [len(r) for r in re.findall(r"`+", text)]
+    fence = "`" * (max(runs, default=0) + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
+_CELL_ESCAPES = {"\\": "\\\\", "|": "\\|", "<": "&lt;", ">": "&gt;", "&": "&amp;", "`": "\\`"}
+
+
+def _cell(text) -> str:
+    """``text`` as the content of a Markdown table cell: one line, no table or HTML syntax."""
+    return "".join(_CELL_ESCAPES.get(ch, ch) for ch in " ".join(str(text).split()))
 
 
 def _fmt_params(params: dict, std: dict) -> str:
@@ -30,17 +48,17 @@ def answers(d: Diagnosis, campaign: Campaign) -> list[str]:
         s = sens[0]
         txt += (
             f"The largest temperature residual is {s['residual_K']:+.2f} K (z = {s['z']:+.1f}) at sensor "
-            f"`{s['sensor']}` ({s['component']}, x = {s['x_mm']:.0f} mm) in test `{s['test_id']}`. "
+            f"{_code(s['sensor'])} ({s['component']}, x = {s['x_mm']:.0f} mm) in test {_code(s['test_id'])}. "
         )
     if steps:
         s = steps[0]
         txt += (
             f"The largest displacement residual is {s['residual_um']:+.3f} um (z = {s['z']:+.1f}) at "
-            f"{s['force_N']:.0f} N in test `{s['test_id']}`. "
+            f"{s['force_N']:.0f} N in test {_code(s['test_id'])}. "
         )
     dec = max(w["decomposition"], key=lambda r: abs(r["offset_um"]) + abs(r["slope_um_per_kN"]))
     txt += (
-        f"Split into shape, the largest displacement gap (test `{dec['test_id']}`) is an offset of "
+        f"Split into shape, the largest displacement gap (test {_code(dec['test_id'])}) is an offset of "
         f"{dec['offset_um']:+.3f} um, a slope of {dec['slope_um_per_kN']:+.3f} um/kN and a curvature of "
         f"{dec['curvature']:+.4f} um/kN^2. Running the structural stage on the measured temperatures removes "
         f"{100 * share['thermal']:.0f} % of the displacement gap: {100 * share['thermal']:.0f} % lies in the "
@@ -63,9 +81,9 @@ def answers(d: Diagnosis, campaign: Campaign) -> list[str]:
         sep = d.separating or {}
         where = (
             f"a temperature sensor on {sep.get('component')} at x = {sep.get('x_mm', 0):.0f} mm in test "
-            f"`{sep.get('test_id')}`"
+            f"{_code(sep.get('test_id'))}"
             if sep.get("kind") == "temperature"
-            else f"the displacement at {sep.get('force_N', 0):.0f} N in test `{sep.get('test_id')}`"
+            else f"the displacement at {sep.get('force_N', 0):.0f} N in test {_code(sep.get('test_id'))}"
         )
         txt = (
             f"**Which.** The data cannot tell {' and '.join('`%s`' % e for e in d.best)} apart "
@@ -111,14 +129,14 @@ def _table(rows: list[dict], cols: list[str], fmt: dict | None = None) -> list[s
         cells = []
         for c in cols:
             v = r[c]
-            cells.append(fmt.get(c, "{:.4g}").format(v) if isinstance(v, float) else str(v))
+            cells.append(fmt.get(c, "{:.4g}").format(v) if isinstance(v, float) else _cell(v))
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
 def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str) -> None:
     lines = [
-        f"# Sim-to-real gap: `{spec_name}`",
+        f"# Sim-to-real gap: {_code(spec_name)}",
         "",
         f"Verdict: **{d.verdict}**" + (f" ({', '.join(d.best)})" if d.best else ""),
         "",
@@ -215,6 +233,11 @@ def write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
+    with matplotlib.rc_context({"text.parse_math": False}):  # test ids and sensor names are no TeX
+        _write_plots(folder, d, campaign)
+
+
+def _write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
     import matplotlib.pyplot as plt
 
     # residuals per sensor along the axis

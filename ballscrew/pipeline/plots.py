@@ -5,6 +5,7 @@ Each function takes plain arrays, so it can be called from a notebook on any res
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import matplotlib
@@ -29,6 +30,21 @@ COLOURS = {
 }
 
 
+#: text of the plots is shown as written: a spec or sensor name like ``$\\foo$`` is no mathtext
+PLAIN_TEXT = {"text.parse_math": False}
+
+
+def _plain_text(fn):
+    """Run a plotting function with mathtext parsing off (names are the user's, not TeX)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with matplotlib.rc_context(PLAIN_TEXT):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
 def _finish(fig, ax, path, xlabel: str, ylabel: str, title: str):
     """Labels, grid and legend of a single-axes plot, then save it."""
     ax.set_xlabel(xlabel)
@@ -45,6 +61,7 @@ def _save(fig, path):
     plt.close(fig)
 
 
+@_plain_text
 def plot_temperature_along_axis(path, profiles: dict, ambient_C: float | None = None, title: str = ""):
     """Mean cross-section temperature along x per component (as the reference's Figure 36).
 
@@ -65,6 +82,7 @@ def plot_temperature_along_axis(path, profiles: dict, ambient_C: float | None = 
     )
 
 
+@_plain_text
 def plot_load_displacement(path, curves: dict, title: str = ""):
     """Load-displacement curves, one per case (as the reference's Figure 38).
 
@@ -85,6 +103,7 @@ def plot_load_displacement(path, curves: dict, title: str = ""):
     )
 
 
+@_plain_text
 def plot_ball_loads(path, loads: dict, force_N: float, title: str = ""):
     """Ball normal loads per nut along x (as the reference's Figures 39 and 41).
 

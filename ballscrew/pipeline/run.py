@@ -20,6 +20,7 @@ from ballscrew import jsonio
 from ballscrew import scratch as scratch_mod
 from ballscrew import spec as spec_mod
 
+from . import plausible
 from .cache import MESH_SECTIONS, THERMAL_SECTIONS, StageCache, default_cache_dir, stage_key
 from .errors import StageError
 from .outdir import atomic_output_dir, check_target
@@ -322,6 +323,7 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) ->
     import beam
     from reduce import reduce_field
 
+    plausible.check_inputs(s)  # an absurd combination of valid values fails before meshing
     mesh, step_path, msh_path = _stage_mesh(s, cache, force, clock, hits, scratch)
 
     with clock.stage("beam"):
@@ -347,6 +349,7 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) ->
 
     summary = build_summary(s, mesh, T, hb, info, reduced, results, clock.timings, hits)
     result = RunResult(s, mesh, T, hb, info, reduced, results, summary, clock.timings, hits)
+    plausible.check_results(result)
     if out is not None:
         with atomic_output_dir(out, inputs) as tmp:
             with clock.stage("outputs"):

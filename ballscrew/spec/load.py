@@ -93,6 +93,20 @@ def validate(s: Spec) -> Spec:
             sc.root_diameter_mm,
             f"must be smaller than screw.pitch_diameter_mm = {sc.pitch_diameter_mm}",
         )
+    if sc.root_diameter_mm < sc.pitch_diameter_mm - 1.5 * s.balls.diameter_mm:
+        _fail(
+            "screw.root_diameter_mm",
+            sc.root_diameter_mm,
+            f"must be at least pitch - 1.5 ball diameters = {sc.pitch_diameter_mm - 1.5 * s.balls.diameter_mm:g} "
+            "(a gothic-arch groove is about one ball diameter deep on the diameter)",
+        )
+    if sc.bearing_seat_diameter_mm is not None and sc.bearing_seat_diameter_mm < 0.3 * sc.root_diameter_mm:
+        _fail(
+            "screw.bearing_seat_diameter_mm",
+            sc.bearing_seat_diameter_mm,
+            f"must be at least 0.3 x screw.root_diameter_mm = {0.3 * sc.root_diameter_mm:g} (journals are "
+            "0.6 to 0.9 of the root diameter)",
+        )
     if sc.bearing_seat_diameter_mm is not None:
         if not sc.bearing_seat_diameter_mm < sc.outer_diameter_mm:
             _fail(

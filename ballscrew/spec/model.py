@@ -19,7 +19,7 @@ MAX_DIAMETER_MM = 1000.0
 MAX_TABLE_MM = 5000.0
 MAX_FORCE_N = 1e6  # preload and load steps
 MAX_RPM = 20000.0
-MAX_HEAT_W = 2000.0  # a heat source given directly (bearings, heat pad)
+MAX_HEAT_W = 500.0  # a heat source given directly: support bearings 5-50 W, the reference's heat mat 20 W
 MAX_BALLS_PER_NUT = 5000
 #: contact conductance per area: ball contacts through grease ~100-1000, metal joints 1e3-1e6
 #: (Incropera, Fundamentals of Heat and Mass Transfer, Tables 3.1-3.2)
@@ -242,11 +242,15 @@ class Beam:
     element_size_mm: float = num(ge=0.1, le=1000, doc="bar element length away from the balls")
     bodies: str = choice("elastic", options=("elastic", "rigid"))
     fixed_bearing_stiffness_N_per_um: float | None = opt(
-        ge=1, le=1e6, doc="absent: rigid support; angular-contact pairs 100-2000 N/um"
+        ge=10, le=1e6, doc="absent: rigid support; angular-contact pairs 100-2000 N/um"
     )
     thermal_increments: int = num(10, ge=1, le=1000)
-    max_newton_iterations: int = num(50, ge=1, le=1000)
-    tolerance_N: float = num(1e-6, ge=1e-9, le=10, doc="Newton residual; below 1e-9 N round-off decides")
+    max_newton_iterations: int = num(
+        50, ge=3, le=1000, doc="per Newton solve; a step that needs more is halved (the reference state is not)"
+    )
+    tolerance_N: float = num(
+        1e-6, ge=1e-6, le=10, doc="Newton residual; below 1e-6 N the round-off of kN forces decides"
+    )
     radial_thermal_growth: bool = False  # radial growth of screw, nuts and balls in the ball approach
 
 

@@ -1,0 +1,141 @@
+"""Physical plausibility of a run: absurd combinations of valid values fail as bad input, a NaN as ours.
+
+Each spec value is bounded on its own (:mod:`ballscrew.spec.model`), but a combination can still
+be absurd: 20000 rpm with a friction coefficient of 0.1 makes 100 kW of friction heat, and a
+preload of 1 MN crushes 6 mm balls.  Before meshing, :func:`check_inputs` checks the preload and
+the load steps against the nuts' static capacity (:func:`static_capacity_N`) and runs the 1D
+thermal fast path (``beam.thermal1d``, a few tens of milliseconds); a spec whose peak temperature
+would rise more than :data:`MAX_RISE_K` above the ambient is refused, naming the heat inputs that
+drive it.  After the solve, :func:`check_results` checks the 3D field and the beam results the
+same way, and that no NaN or infinite number is about to be written (that would be a failure of
+ours: :class:`StageError`).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from ballscrew.spec import SpecError
+
+from .errors import StageError
+
+log = logging.getLogger(__name__)
+
+#: largest temperature rise above the ambient a run may report [K]: the spec's constant material
+#: data and a ball screw's grease (~120 C) hold far below it
+MAX_RISE_K = 200.0
+#: Hertz pressure of the static load rating of ball screws (ISO 3408-5, as ISO 76 for bearings)
+MAX_CONTACT_PRESSURE_PA = 4.2e9
+#: largest |displacement| of nut 1 against the screw a run may report [um]
+MAX_DISPLACEMENT_UM = 10_000.0
+
+# source of the 1D/3D heat balance -> the spec fields that set it
+_SOURCE_FIELDS = {
+    "nut1_raceway": "operation.rpm with operation.friction_coefficient or operation.friction_torque",
+    "nut2_raceway": "operation.rpm with operation.friction_coefficient or operation.friction_torque",
+    "screw_band": "operation.rpm with operation.friction_coefficient or operation.friction_torque",
+    "heat_pad": "operation.heat_pad_W",
+    "bearing_fixed": "operation.bearing_heat_fixed_W",
+    "bearing_floating": "operation.bearing_heat_floating_W",
+}
+
+
+def _too_hot(s, rise_K: float, sources_W: dict, where: str) -> SpecError:
+    total = sum(sources_W.values())
+    top = max(sources_W, key=sources_W.get) if sources_W else None
+    field = _SOURCE_FIELDS.get(top, "thermal.convection")
+    field_name = field.split(" ")[0]
+    return SpecError(
+        field_name,
+        f"{total:.4g} W of heat ({', '.join(f'{k} {v:.3g} W' for k, v in sources_W.items())}) heat the "
+        f"{where} {rise_K:.4g} K above the ambient; the model allows a rise of at most {MAX_RISE_K:g} K: "
+        f"lower {field}",
+    )
+
+
+def static_capacity_N(s) -> float:
+    """Axial force per nut at which evenly loaded balls reach :data:`MAX_CONTACT_PRESSURE_PA`.
+
+    The Hertz pressure p0 = 3 Q / (2 pi a b) grows as Q^(1/3) (Harris eqs. 6.36-6.39), so the ball
+    load at the limit is Q_1 (p_lim / p_1)^3 with p_1 the pressure at Q_1 = 1 N, taken at the
+    tighter of the screw and nut contacts; the nut carries Z Q sin(alpha) cos(phi) axially.
+    """
+    from beam.hertz import ball_contact
+
+    bc = ball_contact(s)
+    p1 = 0.0
+    for c in (bc.screw, bc.nut):
+        a, b = c.semi_axes_m(1.0)
+        p1 = max(p1, 3.0 / (2.0 * np.pi * float(a) * float(b)))
+    q_max = (MAX_CONTACT_PRESSURE_PA / p1) ** 3
+    z = min(s.balls_per_nut("nut1"), s.balls_per_nut("nut2"))
+    return float(z * q_max * bc.axial_factor)
+
+
+def check_capacity(s, forces_N=None, field: str = "loads.force_N") -> None:
+    """Refuse a preload plus largest load step beyond :func:`static_capacity_N` (a :class:`SpecError`)."""
+    cap = static_capacity_N(s)
+    F = np.abs(np.asarray(s.loads.force_N if forces_N is None else forces_N, dtype=float))
+    worst = float(s.preload.force_N + (F.max() if F.size else 0.0))
+    if worst > cap:
+        name = "preload.force_N" if s.preload.force_N > cap / 2 else field
+        raise SpecError(
+            name,
+            f"preload {s.preload.force_N:.4g} N plus the largest load step {worst - s.preload.force_N:.4g} N "
+            f"exceed the static capacity of a nut, {cap:.4g} N (evenly loaded balls at a Hertz pressure of "
+            f"{MAX_CONTACT_PRESSURE_PA / 1e9:g} GPa, ISO 3408-5); lower them or give larger balls",
+        )
+
+
+def check_inputs(s) -> None:
+    """Refuse a spec beyond the nuts' static capacity or whose 1D thermal estimate rises above
+    :data:`MAX_RISE_K` (a :class:`SpecError` naming the fields)."""
+    import beam
+
+    check_capacity(s)
+
+    quiet = logging.getLogger("beam.thermal1d")
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)  # an estimate's non-converged fixed point is no warning of the run
+    try:
+        r = beam.thermal1d.solve(s)
+    except (KeyboardInterrupt, SpecError):
+        raise
+    except Exception as exc:  # the fast path is an estimate: the 3D stages decide then
+        log.debug("1D thermal estimate failed (%s); plausibility left to the 3D solve", exc)
+        return
+    finally:
+        quiet.setLevel(level)
+    peaks = {c: float(np.max(T)) for c, (_, T) in r.fields.items() if np.size(T)}
+    if not peaks or not all(np.isfinite(list(peaks.values()))):
+        return
+    part = max(peaks, key=peaks.get)
+    rise = peaks[part] - s.operation.ambient_C
+    if rise > MAX_RISE_K:
+        raise _too_hot(s, rise, r.heat_balance["sources_W"], f"{part} (1D estimate)")
+
+
+def _finite(name: str, values) -> None:
+    a = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise StageError("outputs", f"{name} holds {int(np.sum(~np.isfinite(a)))} non-finite values")
+
+
+def check_results(result) -> None:
+    """The 3D field and the beam results before they are written (see the module docstring)."""
+    s = result.spec
+    _finite("the temperature field", result.T_C)
+    rise = float(np.max(result.T_C)) - s.operation.ambient_C
+    if rise > MAX_RISE_K:
+        raise _too_hot(s, rise, dict(result.heat_balance["sources_W"]), "assembly")
+    for case, r in result.beam.items():
+        _finite(f"the {case} displacements", r.displacement_um)
+        worst = float(np.max(np.abs(r.displacement_um)))
+        if worst > MAX_DISPLACEMENT_UM:
+            raise SpecError(
+                "preload.force_N",
+                f"the {case} load-displacement curve reaches {worst:.4g} um, beyond {MAX_DISPLACEMENT_UM:g} um: "
+                "the preload, the load steps (loads.force_N) and the materials' youngs_modulus_GPa do not fit",
+            )

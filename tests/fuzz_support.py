@@ -1,0 +1,150 @@
+"""Shared by the property tests (tests/test_properties.py) and benchmarks/fuzz.py.
+
+The catalogue of every spec field (walked from the spec's dataclasses, so a new field is fuzzed
+without a change here) and of every measurement column, value generators that mix valid, boundary
+and absurd values, and the cheap stages a generated spec is run through: validation, the
+plausibility estimate, the isothermal beam and the beam on the 1D thermal field (tens of
+milliseconds, against seconds for the 3D stages).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+import typing
+from pathlib import Path
+
+import numpy as np
+
+from ballscrew import spec as spec_mod
+from ballscrew.spec import model
+
+ROOT = Path(__file__).resolve().parents[1]
+REF = ROOT / "examples" / "reference_bench.toml"
+
+CLEAN, RAN, CRASH, SOLVE_FAILED, BAD_OUTPUT = "clean error", "ran", "crash", "solve failed", "bad output"
+
+
+def reference_dict() -> dict:
+    return tomllib.loads(REF.read_text())
+
+
+@dataclasses.dataclass(frozen=True)
+class Field:
+    path: tuple  # keys into the TOML dict
+    kind: type  # float, int, bool, str
+    md: dict  # bounds and options
+    optional: bool
+
+
+def _fields_of(cls, prefix: tuple, data: dict):
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp, args = hints[f.name], typing.get_args(hints[f.name])
+        optional = type(None) in args
+        inner = next((a for a in args if a is not type(None)), tp) if optional else tp
+        path = (*prefix, f.name)
+        if dataclasses.is_dataclass(inner):
+            sub = data.get(f.name, {}) if isinstance(data, dict) else {}
+            yield from _fields_of(inner, path, sub)
+        elif typing.get_origin(inner) is dict:
+            for name in (data.get(f.name) or {}) if isinstance(data, dict) else {}:
+                yield from _fields_of(typing.get_args(inner)[1], (*path, name), data[f.name][name])
+        elif typing.get_origin(inner) is tuple:
+            item = typing.get_args(inner)[0]
+            if dataclasses.is_dataclass(item):
+                for i, _ in enumerate((data.get(f.name) or []) if isinstance(data, dict) else []):
+                    yield from _fields_of(item, (*path, i), data[f.name][i])
+            else:
+                yield Field(path, tuple, dict(f.metadata), optional)
+        else:
+            kind = float if typing.get_origin(inner) in (typing.Union, __import__("types").UnionType) else inner
+            yield Field(path, kind, dict(f.metadata), optional)
+
+
+def spec_fields(data: dict | None = None) -> list[Field]:
+    """Every field of the spec, with the list and table entries of ``data`` (the reference)."""
+    return list(_fields_of(model.Spec, (), reference_dict() if data is None else data))
+
+
+def set_path(data: dict, path: tuple, value) -> dict:
+    out = copy.deepcopy(data)
+    node = out
+    for k in path[:-1]:
+        if isinstance(node, dict):
+            node = node.setdefault(k, {})
+        else:
+            node = node[k]
+    if value is DELETE:
+        if isinstance(node, dict):
+            node.pop(path[-1], None)
+    else:
+        node[path[-1]] = value
+    return out
+
+
+DELETE = object()
+
+
+def dotted(path: tuple) -> str:
+    return ".".join(str(p) for p in path)
+
+
+def absurd_numbers():
+    return [0.0, -1.0, 1e-300, 1e-12, 1e-6, 1e6, 1e12, 1e300, -1e300, float("nan"), float("inf"), -float("inf")]
+
+
+def bound_values(md: dict) -> list[float]:
+    """Each bound, just inside and just outside it."""
+    out = []
+    for k in ("ge", "gt", "le", "lt"):
+        b = md.get(k)
+        if b is None:
+            continue
+        step = max(abs(b) * 1e-6, 1e-9)
+        out += [b, b - step, b + step]
+    return out
+
+
+def _interpolate(r1, layout) -> dict:
+    temps = {}
+    for comp, x_nodes in layout.nodes_x_m.items():
+        if comp in r1.fields:
+            x, T = r1.fields[comp]
+            temps[comp] = np.interp(np.asarray(x_nodes), np.asarray(x), np.asarray(T))
+    return temps
+
+
+def run_cheap(data: dict) -> tuple[str, str]:
+    """(outcome, detail) of ``data`` through validation and the cheap stages."""
+    import beam
+    from ballscrew.errors import InputError, SolveError
+    from ballscrew.pipeline import plausible
+
+    try:
+        s = spec_mod.spec_from_dict(data)
+        plausible.check_inputs(s)
+        lay = beam.layout(s)
+        iso = beam.solve(s, None, layout=lay)
+        if not iso.converged:
+            return SOLVE_FAILED, f"isothermal beam: {iso.message}"
+        r1 = beam.thermal1d.solve(s)
+        th = beam.solve(s, _interpolate(r1, lay), layout=lay)
+        if not th.converged:
+            return SOLVE_FAILED, f"thermal beam: {th.message}"
+    except InputError as exc:
+        return CLEAN, str(exc)
+    except SolveError as exc:
+        return SOLVE_FAILED, f"{type(exc).__name__}: {exc}"
+    except Exception as exc:
+        return CRASH, f"{type(exc).__name__}: {exc}"
+    for case, r in (("isothermal", iso), ("thermal", th)):
+        d = np.asarray(r.displacement_um, dtype=float)
+        if not np.all(np.isfinite(d)) or np.max(np.abs(d)) > plausible.MAX_DISPLACEMENT_UM:
+            return BAD_OUTPUT, f"{case} displacements {d}"
+        rows = [v for row in r.stiffness_rows() for k, v in row.items() if k != "secant_N_per_um" or row["force_N"]]
+        if not all(math.isfinite(float(v)) for v in rows if isinstance(v, float)):
+            return BAD_OUTPUT, f"{case} stiffness has non-finite values"
+    return RAN, ""
