@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 from ballscrew.errors import InputError, SolveError
@@ -84,17 +85,23 @@ def main(argv: list[str] | None = None) -> int:
         try:
             return _main(argv)
         except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (signals.Terminated)
-            what = "terminated" if isinstance(exc, signals.Terminated) else "interrupted"
-            print(f"{what}; no output written, the previous output kept", file=sys.stderr)
-            return signals.exit_code(exc)
+            return _stopped(exc)
         except Exception as exc:
             # an interrupt a library turned into its own error: numpy's "ImportError:
             # initialization failed" when Ctrl-C hits the import of an extension module
             stop = signals.interrupt_behind(exc)
             if stop is None:
                 raise
-            print("interrupted; no output written", file=sys.stderr)
-            return signals.exit_code(stop)
+            return _stopped(stop)
+
+
+def _stopped(exc: KeyboardInterrupt) -> int:
+    from ballscrew import signals
+
+    what = "terminated" if isinstance(exc, signals.Terminated) else "interrupted"
+    print(f"{what}; no output written, a previous output kept as it was", file=sys.stderr)
+    signals.forget_unhandled_interrupt()  # so the exit code is 130 / 143, not a death by SIGINT
+    return signals.exit_code(exc)
 
 
 def _main(argv) -> int:
@@ -129,5 +136,20 @@ def _report(exc: Exception) -> int:
     return 1
 
 
+def console() -> None:
+    """The ``ballscrew`` console script: :func:`main`, then the exit with its code."""
+    from ballscrew import signals
+
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if code in (signals.EXIT_SIGINT, signals.EXIT_SIGTERM):
+        # the clean-up is done; an interrupt that hit an extension module's import can leave it
+        # half initialised, and its teardown can crash (SIGSEGV): end without the teardown
+        os._exit(code)
+    signals.ending(code)  # a signal during the interpreter's teardown keeps the command's exit code
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

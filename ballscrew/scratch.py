@@ -72,10 +72,10 @@ def _alive(pid: int) -> bool:
 
 
 def is_stale(name: str, prefix: str) -> bool:
-    """True if ``name`` is ``prefix`` + a tag of this host whose process no longer runs."""
+    """True if ``name`` starts with ``prefix`` and holds a tag of this host whose process no longer runs."""
     if not name.startswith(prefix):
         return False
-    m = _TAG.match(name, len(prefix))
+    m = _TAG.search(name, len(prefix))
     return bool(m) and m.group(2) == _HOST and not _alive(int(m.group(1)))
 
 

@@ -3,29 +3,36 @@
 :func:`handling` installs a handler for both signals that raises :class:`KeyboardInterrupt`
 (SIGINT) or :class:`Terminated`, a subclass of it (SIGTERM), so every ``except KeyboardInterrupt``
 and ``finally`` that removes a temporary folder or keeps the previous output also runs when a job
-scheduler or ``kill`` ends the process.  A second signal while the first one unwinds is ignored,
-so the clean-up is not cut short; a third ends the process the default way.  SIGKILL still ends
-it at once; the debris it leaves is swept by the next command (:mod:`ballscrew.scratch`).
+scheduler or ``kill`` ends the process.  Every signal raises (a library that swallows the first
+one does not make the second one vain); the renames that must not be cut hold the signals back
+(:func:`deferred`).  SIGKILL still ends the process at once; the debris it leaves is swept by the
+next command (:mod:`ballscrew.scratch`).
 
 :func:`deferred` holds both signals back over a few lines that must not be cut (the renames that
 publish an output folder): a signal that arrives there is handled right after them.
 
-The CLI installs the handler before any heavy import (numpy, gmsh, OCC), so an interrupt during
-the first seconds also ends with 130 and no traceback.
+The CLI installs the handler before any heavy import (numpy, gmsh, OCC) and holds the signals
+back while a module is imported (an interrupt in the middle of an extension module's set-up
+leaves it half made: later imports fail or the process crashes), so an interrupt during the
+first seconds also ends with 130 and no traceback.  :func:`interrupt_behind` finds an interrupt
+behind the error a library made of it; :func:`forget_unhandled_interrupt` keeps CPython from
+turning the exit code into a death by SIGINT.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib.abc
 import os
 import signal
+import sys
 import threading
 
 EXIT_SIGINT = 130  # 128 + SIGINT, what a shell reports for Ctrl-C
 EXIT_SIGTERM = 143  # 128 + SIGTERM
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_state = {"received": None, "count": 0}
+_state = {"received": None}
 
 
 class Terminated(KeyboardInterrupt):
@@ -33,22 +40,53 @@ class Terminated(KeyboardInterrupt):
 
 
 def _handler(signum, frame):
-    if _state["received"] is not None:
-        _state["count"] += 1
-        if _state["count"] >= 3:  # the third: the user insists, end at once the default way
-            signal.signal(signum, signal.SIG_DFL)
-            os.kill(os.getpid(), signum)
-        return  # the second: already unwinding, let the clean-up finish
     _state["received"] = signum
-    _state["count"] = 1
     if signum == signal.SIGTERM:
         raise Terminated("terminated (SIGTERM)")
     raise KeyboardInterrupt
 
 
+class _Deferring(importlib.abc.Loader):
+    """A loader that runs another one with the signals held back (see :class:`_DeferredImports`)."""
+
+    def __init__(self, inner):
+        self._inner = inner
+
+    def __getattr__(self, name):  # resources, get_data, ... of the real loader
+        return getattr(self._inner, name)
+
+    def create_module(self, spec):
+        with deferred():
+            return self._inner.create_module(spec)
+
+    def exec_module(self, module):
+        with deferred():
+            self._inner.exec_module(module)
+
+
+class _DeferredImports(importlib.abc.MetaPathFinder):
+    """Every import runs with SIGINT and SIGTERM held back; a signal is handled once it is done.
+
+    An interrupt raised in the middle of an extension module's initialisation (OCC's, VTK's)
+    leaves it half made: a later import fails with an unrelated error, or the process crashes.
+    """
+
+    def find_spec(self, name, path, target=None):
+        for finder in sys.meta_path:
+            if finder is self or not hasattr(finder, "find_spec"):
+                continue
+            spec = finder.find_spec(name, path, target)
+            if spec is not None:
+                if spec.loader is not None and hasattr(spec.loader, "exec_module"):
+                    spec.loader = _Deferring(spec.loader)
+                return spec
+        return None
+
+
 @contextlib.contextmanager
 def handling():
-    """Install the handler for SIGINT and SIGTERM; restore the previous handlers on exit.
+    """Install the handler for SIGINT and SIGTERM, and hold them back during imports; restore
+    the previous handlers on exit.
 
     Outside the main thread (where Python cannot install handlers) this does nothing.
     """
@@ -57,11 +95,29 @@ def handling():
         return
     _state["received"] = None
     previous = {s: signal.signal(s, _handler) for s in _SIGNALS}
+    hook = _DeferredImports()
+    sys.meta_path.insert(0, hook)
     try:
         yield
     finally:
+        with contextlib.suppress(ValueError):
+            sys.meta_path.remove(hook)
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+def check() -> None:
+    """Raise the interrupt again if a signal arrived and was swallowed on its way up.
+
+    A library that catches everything (a bare ``except:`` around an optional import) can eat the
+    KeyboardInterrupt of the first signal; the places that publish a result call this first, so
+    an interrupted run never publishes one.
+    """
+    signum = _state["received"]
+    if signum == signal.SIGTERM:
+        raise Terminated("terminated (SIGTERM)")
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
 
 
 def exit_code(exc: BaseException) -> int:
@@ -92,3 +148,46 @@ def deferred():
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def reclaim() -> None:
+    """Re-install Python's handlers of SIGINT and SIGTERM after a C library replaced them.
+
+    ``gmsh.initialize`` installs a C-level SIGTERM handler that ends the process at once, past
+    every clean-up; re-setting the Python-level handler (whatever it is) puts Python's back.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for s in _SIGNALS:
+        handler = signal.getsignal(s)
+        if handler is not None:
+            signal.signal(s, handler)
+
+
+def forget_unhandled_interrupt() -> None:
+    """Clear CPython's record of a KeyboardInterrupt that escaped a C extension's embedded code.
+
+    When Ctrl-C lands while an extension module initialises by running Python code through the C
+    API (``PyRun_*``), CPython notes an *unhandled* interrupt and, at exit, kills the process with
+    SIGINT, whatever exit code the program returned, although the CLI did handle it.  Running
+    one empty statement through the same C API resets that note (it is reset at every entry).
+    """
+    import ctypes
+
+    try:
+        ctypes.pythonapi.PyRun_SimpleString(b"pass")
+    except (AttributeError, OSError):  # not CPython: nothing to forget
+        pass
+
+
+def ending(code: int) -> None:
+    """After the command: a signal during the interpreter's shutdown ends it at once with ``code``.
+
+    The command's outcome is decided, published and cleaned up by then; only Python's own
+    teardown (up to a second with the extension modules loaded) is left, and a default SIGTERM
+    there would end the process by the signal instead of with the command's exit code.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for s in _SIGNALS:
+        signal.signal(s, lambda signum, frame: os._exit(code))

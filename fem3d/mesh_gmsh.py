@@ -16,6 +16,7 @@ import gmsh
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ballscrew import signals
 from ballscrew.errors import InputError, SolveError
 
 from .tetmesh import Interface
@@ -53,7 +54,11 @@ def gmsh_session(threads: int = 1, seed: int = 1, algorithm_3d: int = 10):
     """
     started = not gmsh.isInitialized()
     if started:
-        gmsh.initialize(interruptible=False)
+        # gmsh's C++ initialise installs its own SIGTERM handler (an exit past every clean-up): hold
+        # the signals back while it runs, put Python's handlers back, then let a pending one through
+        with signals.deferred():
+            gmsh.initialize(interruptible=False)
+            signals.reclaim()
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.Verbosity", 2)

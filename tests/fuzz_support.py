@@ -92,6 +92,13 @@ def dotted(path: tuple) -> str:
     return ".".join(str(p) for p in path)
 
 
+def bounds(md: dict) -> tuple[float | None, float | None]:
+    """(lower, upper) bound of a field's metadata, None where it has none."""
+    lo = md.get("ge") if md.get("ge") is not None else md.get("gt")
+    hi = md.get("le") if md.get("le") is not None else md.get("lt")
+    return lo, hi
+
+
 def absurd_numbers():
     return [0.0, -1.0, 1e-300, 1e-12, 1e-6, 1e6, 1e12, 1e300, -1e300, float("nan"), float("inf"), -float("inf")]
 

@@ -123,7 +123,7 @@ def test_the_current_folder_and_its_parents_are_refused(tmp_path, monkeypatch):
 
 def test_a_folder_that_cannot_be_written_is_refused_first(tmp_path):
     if os.geteuid() == 0:
-        pytest.skip("root writes everywhere; the refusal is tested through os.access in test_cli_robust")
+        pytest.skip("root writes everywhere; the refusal is tested with os.access patched (test_not_writable_is_refused)")
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)

@@ -164,6 +164,7 @@ class StageCache:
             log.warning("stage cache %s: cannot store (%s)", self.root, exc)
             return None
         try:
+            signals.check()  # an interrupted run stores nothing, even if a library swallowed the interrupt
             write(tmp)
             sums = {f.name: _sha256(f) for f in sorted(tmp.iterdir()) if f.is_file()}
             jsonio.write(tmp / "COMPLETE", sums)

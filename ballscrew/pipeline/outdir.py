@@ -220,6 +220,7 @@ def _replace(tmp: Path, target: Path, inputs) -> Path | None:
 
     Returns the folder holding the previous output (to be removed), or None.
     """
+    signals.check()  # an interrupt a library swallowed still stops the publication
     _check(target, target, inputs, "--out")  # another writer may have put something else there meanwhile
     old = None
     with signals.deferred():
