@@ -264,13 +264,18 @@ CELLS = ["", "nan", "inf", "-1", "0", "1e-300", "1e300", "abc", "1,5", '"q"', "\
 FILES = ("load_displacement.csv", "temperatures.csv", "friction_torque.csv", "tests.toml")
 
 
-def mutate_folder(rng: random.Random, src: Path, dst: Path) -> str:
+def mutate_folder(rng: random.Random, src: Path, dst: Path, valid: bool = False) -> str:
+    """Copy ``src`` to ``dst`` and damage one file (``valid``: a change that keeps the folder valid)."""
     shutil.copytree(src, dst)
     name = rng.choice(FILES)
     p = dst / name
     if not p.exists():
         return f"{name}: absent"
     raw = p.read_bytes()
+    if valid:
+        how = rng.choice(["bom", "crlf"])
+        p.write_bytes(b"\xef\xbb\xbf" + raw if how == "bom" else raw.replace(b"\n", b"\r\n"))
+        return f"{name}: {how}"
     how = rng.randrange(9)
     if name == "tests.toml":
         text = raw.decode()
@@ -351,7 +356,7 @@ def fuzz_measured_cli(n: int, seed: int, timeout_s: float, work: Path, env: dict
     counts: collections.Counter = collections.Counter()
     for i in range(n):
         folder = work / f"mc_{i}"
-        what = mutate_folder(rng, good, folder)
+        what = mutate_folder(rng, good, folder, valid=i % 2 == 0)
         out = work / f"rep_{i}"
         args = ["diagnose", str(fz.REF), "--measured", str(folder), "--out", str(out), "--backend", "reduced"]
         proc = run_cli([*args, "--no-heldout", "--no-plots"], timeout_s, env)
@@ -376,10 +381,10 @@ def show(name: str, counts: collections.Counter, seconds: float) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--spec", type=int, default=1000, help="mutated specs through the cheap stages")
-    p.add_argument("--spec-cli", type=int, default=8, help="mutated specs through `ballscrew run`")
-    p.add_argument("--measured", type=int, default=1000, help="mutated measurement folders through load_campaign")
-    p.add_argument("--measured-cli", type=int, default=4, help="mutated measurement folders through `diagnose`")
+    p.add_argument("--spec", type=int, default=2000, help="mutated specs through the cheap stages")
+    p.add_argument("--spec-cli", type=int, default=20, help="mutated specs through `ballscrew run`")
+    p.add_argument("--measured", type=int, default=2000, help="mutated measurement folders through load_campaign")
+    p.add_argument("--measured-cli", type=int, default=6, help="mutated measurement folders through `diagnose`")
     p.add_argument("--seed", type=int, default=14)
     args = p.parse_args(argv)
     import logging

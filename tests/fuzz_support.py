@@ -69,6 +69,17 @@ def spec_fields(data: dict | None = None) -> list[Field]:
     return list(_fields_of(model.Spec, (), reference_dict() if data is None else data))
 
 
+def get_path(data, path: tuple):
+    """The value at ``path`` in ``data``, None where there is none."""
+    node = data
+    for k in path:
+        try:
+            node = node[k]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return node
+
+
 def set_path(data: dict, path: tuple, value) -> dict:
     out = copy.deepcopy(data)
     node = out
@@ -126,6 +137,12 @@ def _interpolate(r1, layout) -> dict:
 
 def run_cheap(data: dict) -> tuple[str, str]:
     """(outcome, detail) of ``data`` through validation and the cheap stages."""
+    kind, detail, _ = run_cheap_exc(data)
+    return kind, detail
+
+
+def run_cheap_exc(data: dict):
+    """(outcome, detail, exception or None) of ``data`` through validation and the cheap stages."""
     import beam
     from ballscrew.errors import InputError, SolveError
     from ballscrew.pipeline import plausible
@@ -136,22 +153,23 @@ def run_cheap(data: dict) -> tuple[str, str]:
         lay = beam.layout(s)
         iso = beam.solve(s, None, layout=lay)
         if not iso.converged:
-            return SOLVE_FAILED, f"isothermal beam: {iso.message}"
+            return SOLVE_FAILED, f"isothermal beam: {iso.message}", None
         r1 = beam.thermal1d.solve(s)
         th = beam.solve(s, _interpolate(r1, lay), layout=lay)
         if not th.converged:
-            return SOLVE_FAILED, f"thermal beam: {th.message}"
+            return SOLVE_FAILED, f"thermal beam: {th.message}", None
     except InputError as exc:
-        return CLEAN, str(exc)
+        return CLEAN, str(exc), exc
     except SolveError as exc:
-        return SOLVE_FAILED, f"{type(exc).__name__}: {exc}"
+        return SOLVE_FAILED, f"{type(exc).__name__}: {exc}", exc
     except Exception as exc:
-        return CRASH, f"{type(exc).__name__}: {exc}"
+        return CRASH, f"{type(exc).__name__}: {exc}", exc
     for case, r in (("isothermal", iso), ("thermal", th)):
         d = np.asarray(r.displacement_um, dtype=float)
         if not np.all(np.isfinite(d)) or np.max(np.abs(d)) > plausible.MAX_DISPLACEMENT_UM:
-            return BAD_OUTPUT, f"{case} displacements {d}"
-        rows = [v for row in r.stiffness_rows() for k, v in row.items() if k != "secant_N_per_um" or row["force_N"]]
-        if not all(math.isfinite(float(v)) for v in rows if isinstance(v, float)):
-            return BAD_OUTPUT, f"{case} stiffness has non-finite values"
-    return RAN, ""
+            return BAD_OUTPUT, f"{case} displacements {d}", None
+        rows = r.stiffness_rows()  # the secant at the first step (the curve's reference) is undefined
+        values = [v for i, row in enumerate(rows) for k, v in row.items() if i or k != "secant_N_per_um"]
+        if not all(math.isfinite(float(v)) for v in values):
+            return BAD_OUTPUT, f"{case} stiffness has non-finite values: {rows}", None
+    return RAN, "", None

@@ -123,7 +123,7 @@ def test_the_current_folder_and_its_parents_are_refused(tmp_path, monkeypatch):
 
 def test_a_folder_that_cannot_be_written_is_refused_first(tmp_path):
     if os.geteuid() == 0:
-        pytest.skip("root writes everywhere; the refusal is tested with os.access patched (test_not_writable_is_refused)")
+        pytest.skip("root writes everywhere; test_not_writable_is_refused patches os.access instead")
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
@@ -194,3 +194,19 @@ def test_concurrent_writers_take_turns(tmp_path):
     assert _siblings(tmp_path) == ["out"]
     a, b = ((target / n).read_text() for n in ("a.txt", "b.txt"))
     assert a == b  # one writer's folder, whole
+
+
+def test_a_run_output_of_an_earlier_version_without_marker_is_replaced(tmp_path):
+    """Outputs written before the marker existed: all files of the run's set, summary.json naming ballscrew."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "summary.json").write_text('{"heat_input_W": 15.0, "versions": {"ballscrew": "0.1.0"}}')
+    (out / "stiffness.csv").write_text("case\n")
+    check_target(out)
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="notes.txt"):
+        check_target(out)
+    (out / "notes.txt").unlink()
+    (out / "summary.json").write_text('{"versions": {}}')  # not ours
+    with pytest.raises(OutputError, match="summary.json"):
+        check_target(out)

@@ -76,7 +76,7 @@ def cmd_diagnose(args) -> int:
 
 def cmd_synth(args) -> int:
     from ballscrew import spec as spec_mod
-    from ballscrew.pipeline.outdir import atomic_output_dir, check_file_target, check_target
+    from ballscrew.pipeline.outdir import OutputError, atomic_output_dir, check_file_target, check_target
 
     from .effects import parse_assignment
     from .synth import synthesize, write_synth
@@ -91,7 +91,9 @@ def cmd_synth(args) -> int:
         s.with_value(path, value)  # validate early: SpecError names the field
     out = check_target(args.out, (args.spec,))
     if args.truth:
-        truth = check_file_target(args.truth, (args.spec, out), option="--truth")
+        truth = check_file_target(args.truth, (args.spec,), option="--truth")
+        if out in truth.parents:
+            raise OutputError(f"--truth {args.truth}: lies inside --out {args.out}; the truth is kept beside it")
     r = synthesize(
         s,
         effects or None,

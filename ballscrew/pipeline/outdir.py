@@ -69,9 +69,41 @@ def _marker_files(folder: Path) -> set[str] | None:
     return {str(f) for f in files} if isinstance(files, list) else None
 
 
+#: the files of a `ballscrew run` output written before the marker existed
+_LEGACY_RUN_FILES = {
+    "assembly.step",
+    "mesh.msh",
+    "temperature.vtu",
+    "reduced_temperatures.csv",
+    "beam.vtu",
+    "load_displacement.csv",
+    "stiffness.csv",
+    "ball_loads.csv",
+    "heat_balance.json",
+    "summary.json",
+    "temperature_along_axis.png",
+    "load_displacement.png",
+    "ball_loads.png",
+    "temperature_3d.png",
+}
+
+
+def _legacy_run_output(folder: Path) -> set[str] | None:
+    """The files of a run output of an earlier version (no marker; its summary.json names ballscrew)."""
+    try:
+        names = {e.name for e in os.scandir(folder)}
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        ours = "ballscrew" in summary["versions"] and "heat_input_W" in summary
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return names if ours and names <= _LEGACY_RUN_FILES and all((folder / n).is_file() for n in names) else None
+
+
 def _unexpected(folder: Path) -> list[str]:
     """Entries of ``folder`` that are not listed in its marker (all of them without a marker)."""
     listed = _marker_files(folder)
+    if listed is None and not (folder / MARKER).exists():
+        listed = _legacy_run_output(folder)
     out = []
     for root, dirs, files in os.walk(folder):
         dirs.sort()

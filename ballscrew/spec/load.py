@@ -93,20 +93,7 @@ def validate(s: Spec) -> Spec:
             sc.root_diameter_mm,
             f"must be smaller than screw.pitch_diameter_mm = {sc.pitch_diameter_mm}",
         )
-    if sc.root_diameter_mm < sc.pitch_diameter_mm - 1.5 * s.balls.diameter_mm:
-        _fail(
-            "screw.root_diameter_mm",
-            sc.root_diameter_mm,
-            f"must be at least pitch - 1.5 ball diameters = {sc.pitch_diameter_mm - 1.5 * s.balls.diameter_mm:g} "
-            "(a gothic-arch groove is about one ball diameter deep on the diameter)",
-        )
-    if sc.bearing_seat_diameter_mm is not None and sc.bearing_seat_diameter_mm < 0.3 * sc.root_diameter_mm:
-        _fail(
-            "screw.bearing_seat_diameter_mm",
-            sc.bearing_seat_diameter_mm,
-            f"must be at least 0.3 x screw.root_diameter_mm = {0.3 * sc.root_diameter_mm:g} (journals are "
-            "0.6 to 0.9 of the root diameter)",
-        )
+    _check_core(s)
     if sc.bearing_seat_diameter_mm is not None:
         if not sc.bearing_seat_diameter_mm < sc.outer_diameter_mm:
             _fail(
@@ -327,6 +314,25 @@ def validate(s: Spec) -> Spec:
     _check_loads_and_balls(s)
     _check_sizes(s)
     return s
+
+
+def _check_core(s: Spec) -> None:
+    """A groove about one ball deep and journals not thinner than a third of the core."""
+    sc = s.screw
+    if sc.root_diameter_mm < sc.pitch_diameter_mm - 1.5 * s.balls.diameter_mm:
+        _fail(
+            "screw.root_diameter_mm",
+            sc.root_diameter_mm,
+            f"must be at least pitch - 1.5 ball diameters = {sc.pitch_diameter_mm - 1.5 * s.balls.diameter_mm:g} "
+            "(a gothic-arch groove is about one ball diameter deep on the diameter)",
+        )
+    if sc.bearing_seat_diameter_mm is not None and sc.bearing_seat_diameter_mm < 0.3 * sc.root_diameter_mm:
+        _fail(
+            "screw.bearing_seat_diameter_mm",
+            sc.bearing_seat_diameter_mm,
+            f"must be at least 0.3 x screw.root_diameter_mm = {0.3 * sc.root_diameter_mm:g} (journals are "
+            "0.6 to 0.9 of the root diameter)",
+        )
 
 
 def _check_name(field: str, value: str) -> None:
