@@ -13,6 +13,7 @@ import copy
 import dataclasses
 import math
 import tomllib
+import types
 import typing
 from pathlib import Path
 
@@ -60,7 +61,7 @@ def _fields_of(cls, prefix: tuple, data: dict):
             else:
                 yield Field(path, tuple, dict(f.metadata), optional)
         else:
-            kind = float if typing.get_origin(inner) in (typing.Union, __import__("types").UnionType) else inner
+            kind = float if typing.get_origin(inner) in (typing.Union, types.UnionType) else inner
             yield Field(path, kind, dict(f.metadata), optional)
 
 

@@ -149,13 +149,17 @@ def _write_rows(path, rows):
     path.write_text("\n".join(rows) + "\n", encoding="utf-8")
 
 
-def test_1e5_rows_exit_2_fast_and_small(campaign, tmp_path):
-    """Item 2: 1e5 rows in temperatures.csv: exit 2 naming the file, the count and the limit within
-    60 s and 2 GB (the limit is checked while reading, before any matrix exists)."""
+@pytest.mark.parametrize("file", ["temperatures.csv", "load_displacement.csv"])
+def test_1e5_rows_exit_2_fast_and_small(campaign, tmp_path, file):
+    """Item 2: 1e5 rows: exit 2 naming the file, the count and the limit within 60 s and 2 GB (the
+    limit is checked while reading, before any matrix exists)."""
     folder = _copy(campaign, tmp_path / "big")
-    rows = _rows(folder / "temperatures.csv")
-    body = [f"static,s{i},screw,{100 + i % 800},20.0,0.05" for i in range(100_000)]
-    _write_rows(folder / "temperatures.csv", rows[:1] + body)
+    rows = _rows(folder / file)
+    if file == "temperatures.csv":
+        body = [f"static,s{i},screw,{100 + i % 800},20.0,0.05" for i in range(100_000)]
+    else:
+        body = [f"static,{-0.01 * i:.2f},{-0.001 * i:.4f},0.02" for i in range(100_000)]
+    _write_rows(folder / file, rows[:1] + body)
     script = (
         "import resource, sys; from ballscrew.cli import main; "
         f"rc = main(['diagnose', {str(REF)!r}, '--measured', {str(folder)!r}, '--out', {str(tmp_path / 'r')!r}]); "
@@ -165,7 +169,7 @@ def test_1e5_rows_exit_2_fast_and_small(campaign, tmp_path):
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=120)
     seconds = time.perf_counter() - t0
     assert proc.returncode == 2, proc.stderr
-    assert "temperatures.csv" in proc.stderr and f"more than {MAX_ROWS}" in proc.stderr
+    assert file in proc.stderr and f"more than {MAX_ROWS}" in proc.stderr
     assert seconds < 60 and int(proc.stdout.split()[-1]) < 2_000_000  # kB
     assert not (tmp_path / "r").exists()
 
