@@ -87,9 +87,9 @@ def main(argv: list[str] | None = None) -> int:
         except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (signals.Terminated)
             return _stopped(exc)
         except Exception as exc:
-            # an interrupt a library turned into its own error: numpy's "ImportError:
-            # initialization failed" when Ctrl-C hits the import of an extension module
-            stop = signals.interrupt_behind(exc)
+            # an interrupt a library turned into its own error (numpy's "ImportError:
+            # initialization failed"), or a failure after a library swallowed the interrupt
+            stop = signals.interrupt_behind(exc) or signals.received()
             if stop is None:
                 raise
             return _stopped(stop)
@@ -117,8 +117,8 @@ def _main(argv) -> int:
     try:
         return int(args.func(args) or 0)
     except Exception as exc:
-        if signals.interrupt_behind(exc) is not None:
-            raise  # main reports the interrupt, whatever a library wrapped it in
+        if signals.interrupt_behind(exc) is not None or signals.received() is not None:
+            raise  # main reports the interrupt, whatever a library made of it
         return _report(exc)
 
 

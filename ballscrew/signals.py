@@ -113,11 +113,17 @@ def check() -> None:
     KeyboardInterrupt of the first signal; the places that publish a result call this first, so
     an interrupted run never publishes one.
     """
+    stop = received()
+    if stop is not None:
+        raise stop
+
+
+def received() -> KeyboardInterrupt | None:
+    """The interrupt of the signal received since :func:`handling` began, if any."""
     signum = _state["received"]
     if signum == signal.SIGTERM:
-        raise Terminated("terminated (SIGTERM)")
-    if signum == signal.SIGINT:
-        raise KeyboardInterrupt
+        return Terminated("terminated (SIGTERM)")
+    return KeyboardInterrupt() if signum == signal.SIGINT else None
 
 
 def exit_code(exc: BaseException) -> int:

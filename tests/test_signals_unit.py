@@ -1,0 +1,63 @@
+"""ballscrew.signals in-process: the handler, the deferral, and interrupts hidden by libraries."""
+
+import os
+import signal
+
+import pytest
+
+from ballscrew import signals
+from ballscrew.cli import main
+
+
+def test_sigterm_raises_terminated_and_maps_to_143():
+    with signals.handling():
+        with pytest.raises(signals.Terminated) as info:
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(10**6):  # the handler runs at the next bytecode boundary
+                pass
+    assert signals.exit_code(info.value) == 143 and signals.exit_code(KeyboardInterrupt()) == 130
+
+
+def test_deferred_holds_a_signal_until_the_block_ends():
+    done = []
+    with signals.handling():
+        with pytest.raises(KeyboardInterrupt):
+            with signals.deferred():
+                os.kill(os.getpid(), signal.SIGINT)
+                done.append("inside")  # not cut by the signal
+            done.append("after")  # the pending signal is handled here, at the latest
+    assert done[0] == "inside"
+
+
+def test_an_interrupt_behind_another_error_is_found():
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ki:
+            raise ImportError("initialization failed") from ki
+    except ImportError as exc:
+        assert isinstance(signals.interrupt_behind(exc), KeyboardInterrupt)
+    assert signals.interrupt_behind(ValueError("x")) is None
+
+
+def test_a_swallowed_interrupt_stops_the_command_with_130(monkeypatch, capsys, tmp_path):
+    """A library eats the KeyboardInterrupt and fails later: reported as the interrupt, not as a defect."""
+
+    def swallowing(*a, **k):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(10**6):
+                pass
+        except BaseException:  # a library's bare except
+            pass
+        raise RuntimeError("a later failure of the half-done work")
+
+    monkeypatch.setattr("ballscrew.spec.load", swallowing)
+    assert main(["cad", "x.toml", "--out", str(tmp_path / "o")]) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_handlers_are_restored_after_main(tmp_path):
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    main(["cad", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")])
+    assert {s: signal.getsignal(s) for s in before} == before
