@@ -104,6 +104,7 @@ def handling():
             sys.meta_path.remove(hook)
         for s, h in previous.items():
             signal.signal(s, h)
+        _state["received"] = None  # outside the command, a library caller's own handling rules
 
 
 def check() -> None:

@@ -55,6 +55,8 @@ def test_a_swallowed_interrupt_stops_the_command_with_130(monkeypatch, capsys, t
     monkeypatch.setattr("ballscrew.spec.load", swallowing)
     assert main(["cad", "x.toml", "--out", str(tmp_path / "o")]) == 130
     assert "interrupted" in capsys.readouterr().err
+    assert signals.received() is None  # nothing carried over to the callers after main
+    signals.check()
 
 
 def test_handlers_are_restored_after_main(tmp_path):
