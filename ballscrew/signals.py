@@ -32,7 +32,7 @@ EXIT_SIGINT = 130  # 128 + SIGINT, what a shell reports for Ctrl-C
 EXIT_SIGTERM = 143  # 128 + SIGTERM
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_state = {"received": None}
+_state = {"received": None, "count": 0, "deferring": 0}
 
 
 class Terminated(KeyboardInterrupt):
@@ -41,9 +41,14 @@ class Terminated(KeyboardInterrupt):
 
 def _handler(signum, frame):
     _state["received"] = signum
-    if signum == signal.SIGTERM:
-        raise Terminated("terminated (SIGTERM)")
-    raise KeyboardInterrupt
+    _state["count"] += 1
+    if _state["deferring"]:
+        return  # raised when the deferred block ends
+    raise _interrupt(signum)
+
+
+def _interrupt(signum) -> KeyboardInterrupt:
+    return Terminated("terminated (SIGTERM)") if signum == signal.SIGTERM else KeyboardInterrupt()
 
 
 class _Deferring(importlib.abc.Loader):
@@ -93,7 +98,7 @@ def handling():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    _state["received"] = None
+    _state.update(received=None, deferring=0)
     previous = {s: signal.signal(s, _handler) for s in _SIGNALS}
     hook = _DeferredImports()
     sys.meta_path.insert(0, hook)
@@ -122,9 +127,7 @@ def check() -> None:
 def received() -> KeyboardInterrupt | None:
     """The interrupt of the signal received since :func:`handling` began, if any."""
     signum = _state["received"]
-    if signum == signal.SIGTERM:
-        return Terminated("terminated (SIGTERM)")
-    return KeyboardInterrupt() if signum == signal.SIGINT else None
+    return None if signum is None else _interrupt(signum)
 
 
 def exit_code(exc: BaseException) -> int:
@@ -146,15 +149,25 @@ def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
 
 @contextlib.contextmanager
 def deferred():
-    """Hold SIGINT and SIGTERM back inside the block; a pending one is handled after it."""
+    """Hold SIGINT and SIGTERM back inside the block; a pending one is raised after it.
+
+    Two layers: the handler only notes a signal while a block is open (Python runs handlers in
+    the main thread, whichever thread the signal reached), and the main thread's signal mask
+    blocks them (so a C library's own handler installed meanwhile, gmsh's, does not see them).
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    _state["deferring"] += 1
+    before = _state["count"]
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _state["deferring"] -= 1
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a blocked signal arrives now
+        if _state["deferring"] == 0 and _state["count"] != before:
+            raise _interrupt(_state["received"])
 
 
 def reclaim() -> None:

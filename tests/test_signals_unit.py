@@ -2,6 +2,7 @@
 
 import os
 import signal
+import threading
 
 import pytest
 
@@ -19,14 +20,25 @@ def test_sigterm_raises_terminated_and_maps_to_143():
 
 
 def test_deferred_holds_a_signal_until_the_block_ends():
+    """Also with another thread alive (the kernel may hand the signal to it: the mask of the main
+    thread alone would not hold it back)."""
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
     done = []
-    with signals.handling():
-        with pytest.raises(KeyboardInterrupt):
-            with signals.deferred():
-                os.kill(os.getpid(), signal.SIGINT)
-                done.append("inside")  # not cut by the signal
-            done.append("after")  # the pending signal is handled here, at the latest
-    assert done[0] == "inside"
+    try:
+        with signals.handling():
+            with pytest.raises(KeyboardInterrupt):
+                with signals.deferred():
+                    os.kill(os.getpid(), signal.SIGINT)
+                    for _ in range(10**5):
+                        pass
+                    done.append("inside")  # not cut by the signal
+                done.append("after")  # raised when the block ends
+    finally:
+        stop.set()
+        other.join()
+    assert done == ["inside"]
 
 
 def test_an_interrupt_behind_another_error_is_found():
