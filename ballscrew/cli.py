@@ -1,13 +1,15 @@
 """The ``ballscrew`` command line: a thin layer over the Python API.
 
-``main(argv)`` returns an exit code: 0 success, 2 bad input (spec or measurements; one line on
-stderr naming the field), 1 an internal failure (the stage is named).
+``main(argv)`` returns an exit code: 0 success, 2 bad input (spec, measurements, options or an
+output path that must not be replaced; one line on stderr naming the field), 1 a failed solve or
+an internal failure (the stage is named), 130 on Ctrl-C (SIGINT), 143 on SIGTERM.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 from ballscrew.errors import InputError, SolveError
@@ -18,14 +20,15 @@ log = logging.getLogger("ballscrew")
 def _cmd_cad(args) -> int:
     from ballscrew import spec as spec_mod
     from ballscrew.pipeline.errors import StageError
-    from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.pipeline.outdir import atomic_output_dir, check_target
 
     s = spec_mod.load(args.spec)  # bad input fails here, before any output exists
+    check_target(args.out, (args.spec,))
     from cad import build_assembly, export_step, part_volumes_mm3
 
     try:
         assembly = build_assembly(s)
-        with atomic_output_dir(args.out) as tmp:
+        with atomic_output_dir(args.out, (args.spec,)) as tmp:
             export_step(assembly, tmp / "assembly.step")
     except (InputError, KeyboardInterrupt):
         raise
@@ -82,6 +85,35 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns its exit code (0, 1, 2, 130 on SIGINT, 143 on SIGTERM)."""
+    from ballscrew import signals
+
+    with signals.handling():  # before the heavy imports of build_parser and the commands
+        try:
+            return _main(argv)
+        except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (signals.Terminated)
+            return _stopped(exc)
+        except Exception as exc:
+            # an interrupt a library turned into its own error (numpy's "ImportError:
+            # initialization failed"), or a failure after a library swallowed the interrupt
+            stop = signals.interrupt_behind(exc) or signals.received()
+            if stop is None:
+                raise
+            return _stopped(stop)
+
+
+def _stopped(exc: KeyboardInterrupt) -> int:
+    from ballscrew import signals
+
+    what = "terminated" if isinstance(exc, signals.Terminated) else "interrupted"
+    print(f"{what}; no output written, a previous output kept as it was", file=sys.stderr)
+    signals.forget_unhandled_interrupt()  # so the exit code is 130 / 143, not a death by SIGINT
+    return signals.exit_code(exc)
+
+
+def _main(argv) -> int:
+    from ballscrew import scratch, signals
+
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
@@ -90,25 +122,43 @@ def main(argv: list[str] | None = None) -> int:
     )
     # scikit-fem logs every basis and assembly at INFO; -v is about the project's stages
     logging.getLogger("skfem").setLevel(logging.WARNING)
+    scratch.sweep_temp()  # scratch folders of ballscrew processes killed earlier (SIGKILL)
     try:
         return int(args.func(args) or 0)
-    except (InputError, FileNotFoundError) as exc:
+    except Exception as exc:
+        if signals.interrupt_behind(exc) is not None or signals.received() is not None:
+            raise  # main reports the interrupt, whatever a library made of it
+        return _report(exc)
+
+
+def _report(exc: Exception) -> int:
+    """Print one line for ``exc``; its exit code: 2 bad input, 1 a failed solve or a defect of ours."""
+    if isinstance(exc, (InputError, FileNotFoundError)):
         # bad input: every input check of the project raises an InputError (ballscrew.errors)
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except SolveError as exc:
+    if isinstance(exc, SolveError):
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("interrupted; no output written", file=sys.stderr)
-        return 130
-    except Exception as exc:  # a defect of ours, never reported as bad input
-        log.debug("internal error", exc_info=True)
-        print(
-            f"internal error ({type(exc).__name__}): {_one_line(exc)}; please report it with the input", file=sys.stderr
-        )
-        return 1
+    log.debug("internal error", exc_info=exc)  # a defect of ours, never reported as bad input
+    print(f"internal error ({type(exc).__name__}): {_one_line(exc)}; please report it with the input", file=sys.stderr)
+    return 1
+
+
+def console() -> None:
+    """The ``ballscrew`` console script: :func:`main`, then the exit with its code."""
+    from ballscrew import signals
+
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if code in (signals.EXIT_SIGINT, signals.EXIT_SIGTERM):
+        # the clean-up is done; an interrupt that hit an extension module's import can leave it
+        # half initialised, and its teardown can crash (SIGSEGV): end without the teardown
+        os._exit(code)
+    signals.ending(code)  # a signal during the interpreter's teardown keeps the command's exit code
+    sys.exit(code)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -14,8 +14,10 @@ import pytest
 
 from ballscrew import spec as spec_mod
 from ballscrew.cli import main
+from ballscrew.errors import InputError
 from ballscrew.pipeline import run as prun
 from ballscrew.pipeline.errors import StageError
+from ballscrew.pipeline.outdir import write_marker
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "examples" / "reference_bench.toml"
@@ -143,9 +145,11 @@ def test_changed_rpm_resolves_thermal_but_not_mesh(first_run):
 
 
 def _existing(tmp_path):
+    """A previous output folder (with the marker that lets a run replace it)."""
     out = tmp_path / "out"
     out.mkdir()
     (out / "summary.json").write_text('{"previous": true}')
+    write_marker(out)
     return out
 
 
@@ -348,3 +352,25 @@ def test_report_is_self_contained_and_escapes_user_strings(first_run, tmp_path):
     engineer.write_run_report(folder, bad)
     page = (folder / "report.html").read_text()
     assert "<script" not in page and "&lt;script&gt;alert(1)&lt;/script&gt;&amp;&quot;&#x27;" in page
+
+
+@pytest.mark.parametrize(
+    "table", ["stiffness", "load_displacement", "ball_loads", "reduced_temperatures", "sensor_temperatures",
+              "compensation"],
+)  # fmt: skip
+def test_to_dataframe_equals_the_csv_file(first_run, table):
+    """RunResult.to_dataframe builds its tables from the results in memory; the CSV writers are
+    another path to the same numbers: same columns, same values (empty CSV cells: NaN)."""
+    import pandas as pd
+
+    root, res, _ = first_run
+    df = res.to_dataframe(table)
+    csv = pd.read_csv(root / "out" / f"{table}.csv")
+    assert list(df.columns) == list(csv.columns)
+    for col in df.columns:
+        if pd.api.types.is_numeric_dtype(csv[col]):
+            np.testing.assert_allclose(df[col].astype(float), csv[col].astype(float), rtol=1e-12, equal_nan=True)
+        else:
+            assert list(df[col].astype(str)) == list(csv[col].astype(str))
+    with pytest.raises(InputError, match="table 'nope' unknown"):
+        res.to_dataframe("nope")

@@ -16,13 +16,13 @@ explain is right unless the verdict is a confident ``effect``.
 from __future__ import annotations
 
 import logging
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ballscrew import scratch
 from ballscrew.errors import InputError
 
 from . import effects as fx
@@ -212,7 +212,7 @@ def run_blindtest(
         kw["mesh"] = mesh_spec(spec, size_mm=DIAGNOSIS_MESH_MM[0], nut_size_mm=DIAGNOSIS_MESH_MM[1])
     rng = np.random.default_rng(seed)
     result = BlindResult(truth=truth)
-    with tempfile.TemporaryDirectory(prefix="blindtest-") as tmp:
+    with scratch.temporary_directory("blindtest-") as tmp:
         for k, (case, expected) in enumerate(plan_trials(truth, effect_ids or fx.EFFECT_IDS, per_case, null_trials,
                                                          rng, cases)):  # fmt: skip
             t0 = time.perf_counter()

@@ -12,12 +12,18 @@ import logging
 import tomllib
 from pathlib import Path
 
+from ballscrew import jsonio
+from ballscrew.argtypes import choices_list, integer, number
 from ballscrew.errors import InputError
-from ballscrew.jsonio import write_json
+
+from .effects import EFFECT_IDS
+from .truth import CASES
 
 log = logging.getLogger(__name__)
 
 DEFAULT_SPEC = Path(__file__).resolve().parents[2] / "examples" / "reference_bench.toml"
+effect_ids = choices_list(EFFECT_IDS, "effect id")
+case_ids = choices_list(tuple(CASES), "truth case")
 
 
 def _parse_value(text: str):
@@ -41,22 +47,32 @@ def _ids(text: str | None):
     return tuple(s.strip() for s in text.split(",") if s.strip()) if text else None
 
 
+def _check_truth_file(path, out, inputs):
+    """The --truth-file target, refused before the work when it would overwrite an input or lie in --out."""
+    from ballscrew.pipeline.outdir import OutputError, check_file_target
+
+    truth = check_file_target(path, inputs, option="--truth-file")
+    if out in truth.parents:
+        raise OutputError(f"--truth-file {path}: lies inside --out; the truth is kept beside the campaign")
+    return truth
+
+
 def cmd_diagnose(args) -> int:
     from ballscrew import spec as spec_mod
-    from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.pipeline.outdir import atomic_output_dir, check_target
     from ballscrew.progress import stderr_progress
 
-    from . import effects as fx
     from .diagnose import diagnose
     from .measurements import load_campaign
     from .report import write_report
 
     s = spec_mod.load(args.spec)
     camp = load_campaign(args.measured, s)
-    ids = fx.check_ids(_ids(args.effects) or fx.EFFECT_IDS)
-    d = diagnose(s, camp, backend=args.backend, effect_ids=ids, heldout=not args.no_heldout,
+    inputs = (args.spec, args.measured)
+    check_target(args.out, inputs)  # before the diagnosis, not after it
+    d = diagnose(s, camp, backend=args.backend, effect_ids=args.effects or EFFECT_IDS, heldout=not args.no_heldout,
                  progress=stderr_progress())  # fmt: skip
-    with atomic_output_dir(args.out) as tmp:
+    with atomic_output_dir(args.out, inputs) as tmp:
         write_report(tmp, d, camp, s.name, plots=not args.no_plots)
     print(f"verdict: {d.verdict}" + (f" ({', '.join(d.best)})" if d.best else ""))
     for n in d.notes:
@@ -74,12 +90,11 @@ def cmd_diagnose(args) -> int:
 
 def cmd_synth(args) -> int:
     from ballscrew import spec as spec_mod
-    from ballscrew.pipeline.outdir import atomic_output_dir
+    from ballscrew.pipeline.outdir import atomic_output_dir, check_target
     from ballscrew.progress import stderr_progress
 
     from .effects import parse_assignment
     from .synth import synthesize, write_synth
-    from .truth import CASES
 
     s = spec_mod.load(args.spec)
     effects: dict = {}
@@ -88,22 +103,22 @@ def cmd_synth(args) -> int:
         effects.setdefault(eid, {}).update(vals)
     perturb = _perturbations(args.perturb)
     if args.case:
-        if args.case not in CASES:
-            raise InputError(f"--case {args.case!r} unknown; allowed: {', '.join(CASES)}")
         import numpy as np
 
         perturb = {**CASES[args.case].perturb(s, float(np.random.default_rng(args.seed).uniform())), **perturb}
     for path, value in perturb.items():
         s.with_value(path, value)  # validate early: SpecError names the field
+    out = check_target(args.out, (args.spec,))
+    truth = _check_truth_file(args.truth_file, out, (args.spec,)) if args.truth_file else None
     r = synthesize(
         s, effects or None, seed=args.seed, perturb=perturb, noise_K=args.noise_K, noise_um=args.noise_um,
         jitter=not args.no_jitter, backend=args.backend, truth=args.truth,
         temperature_tests=_ids(args.temperature_tests), progress=stderr_progress(),
     )  # fmt: skip
-    with atomic_output_dir(args.out) as tmp:
+    with atomic_output_dir(args.out, (args.spec,)) as tmp:
         write_synth(tmp, r)
-    if args.truth_file:
-        write_json(args.truth_file, r.truth)
+    if truth is not None:
+        jsonio.write(truth, r.truth)
     c = r.campaign
     print(
         f"wrote {args.out}: {len(c.tests)} tests, {len(c.temperatures)} temperatures, {len(c.displacement)} load steps"
@@ -113,10 +128,13 @@ def cmd_synth(args) -> int:
 
 def cmd_blindtest(args) -> int:
     from ballscrew import spec as spec_mod
+    from ballscrew.pipeline.outdir import check_file_target
 
     from .blindtest import run_blindtest
 
     s = spec_mod.load(args.spec)
+    if args.json:
+        check_file_target(args.json, (args.spec,), option="--json")
 
     def progress(t):
         value = ", ".join(f"{k}={v}" for k, v in t.value.items()) or "-"
@@ -125,8 +143,8 @@ def cmd_blindtest(args) -> int:
               f"{'right' if t.right else 'WRONG':<6} shrink {shrink:>6} ({t.seconds:.0f} s)", flush=True)  # fmt: skip
 
     res = run_blindtest(
-        s, args.per_case, args.null, args.seed, _ids(args.effects), None, progress, truth=args.truth,
-        cases=_ids(args.cases), backend=args.backend,
+        s, args.per_case, args.null, args.seed, args.effects, None, progress, truth=args.truth,
+        cases=args.cases, backend=args.backend,
     )  # fmt: skip
     sm = res.summary()
     print(res.table())
@@ -140,8 +158,8 @@ def cmd_blindtest(args) -> int:
     print(f"truth {args.truth}, seed {args.seed}, {args.per_case} per case, {args.null} null trials, "
           f"{args.backend} diagnosis")  # fmt: skip
     if args.json:
-        write_json(args.json, {**sm, "seed": args.seed, "backend": args.backend,
-                               "trials": [t.__dict__ for t in res.trials]})  # fmt: skip
+        jsonio.write(args.json, {**sm, "seed": args.seed, "backend": args.backend,
+                                 "trials": [t.__dict__ for t in res.trials]})  # fmt: skip
     return 0
 
 
@@ -158,7 +176,8 @@ def add_subcommands(sub) -> None:
     d.add_argument("spec", help="spec file (TOML)")
     d.add_argument("--measured", required=True, help="measurement folder (docs/formats.md); a path, required")
     d.add_argument("--out", required=True, help="report folder, replaced atomically; a path, required")
-    d.add_argument("--effects", help="comma-separated subset of the catalogue's effect ids (no unit; None: all)")
+    d.add_argument("--effects", type=effect_ids,
+                   help="comma-separated subset of the catalogue's effect ids (no unit; None: all)")  # fmt: skip
     d.add_argument("--no-heldout", action="store_true", help="skip the leave-one-test-out check (flag, no unit)")
     d.add_argument("--backend", choices=backends, default="3d",
                    help="forward model (no unit): the project's 3D thermal + reduce + beam stages on a coarse "
@@ -181,14 +200,17 @@ def add_subcommands(sub) -> None:
     s.add_argument("--perturb", action="append", metavar="FIELD=VALUE",
                    help="change a spec field of the truth, VALUE in the unit its name ends with, e.g. [mm] for "
                         "nut1.length_mm (repeatable; None: no change)")  # fmt: skip
-    s.add_argument("--case", help="a physical truth case of the blind check (no unit; its magnitude drawn with "
-                                  "--seed; None: no case)")  # fmt: skip
-    s.add_argument("--seed", type=int, default=0, help="seed of the noise and nuisance draws (integer, no unit)")
+    s.add_argument("--case", choices=tuple(CASES),
+                   help="a physical truth case of the blind check (no unit; its magnitude drawn with --seed; "
+                        "None: no case)")  # fmt: skip
+    s.add_argument("--seed", type=integer(0, 2**32 - 1), default=0,
+                   help="seed of the noise and nuisance draws (integer, no unit)")  # fmt: skip
     s.add_argument("--out", required=True, help="measurement folder to write; a path, required")
     s.add_argument("--truth-file", help="file recording the hidden truth (JSON path; None: not written)")
-    s.add_argument("--noise-K", type=float, default=0.05, dest="noise_K", help="std of the temperature noise [K]")
-    s.add_argument("--noise-um", type=float, default=0.02, dest="noise_um",
-                   help="std of the displacement noise [um]")  # fmt: skip
+    s.add_argument("--noise-K", type=number(1e-4, 5.0), default=0.05, dest="noise_K",
+                   help="std of the temperature noise [K], 1e-4 to 5")  # fmt: skip
+    s.add_argument("--noise-um", type=number(1e-4, 10.0), default=0.02, dest="noise_um",
+                   help="std of the displacement noise [um], 1e-4 to 10")  # fmt: skip
     s.add_argument("--no-jitter", action="store_true",
                    help="keep the nuisance material data at their nominal values (flag, no unit)")  # fmt: skip
     s.add_argument("--temperature-tests", help="comma-separated ids of the tests with temperature readings "
@@ -204,12 +226,12 @@ def add_subcommands(sub) -> None:
     b.add_argument("--truth", choices=("spec", "effect"), default="spec",
                    help="truths by physical spec changes through the public pipeline, or by catalogued effects "
                         "in the forward model (no unit)")  # fmt: skip
-    b.add_argument("--per-case", type=int, default=2, help="trials per truth case or effect (count)")
-    b.add_argument("--null", type=int, default=4, help="null trials, nothing hidden (count)")
-    b.add_argument("--seed", type=int, default=0,
+    b.add_argument("--per-case", type=integer(1, 1000), default=2, help="trials per truth case or effect (count)")
+    b.add_argument("--null", type=integer(0, 1000), default=4, help="null trials, nothing hidden (count)")
+    b.add_argument("--seed", type=integer(0, 2**32 - 1), default=0,
                    help="seed of the draws of cases, magnitudes and noise (integer, no unit)")  # fmt: skip
-    b.add_argument("--cases", help="comma-separated truth cases (truth spec; no unit; None: all)")
-    b.add_argument("--effects", help="comma-separated effect ids (truth effect; no unit; None: all)")
+    b.add_argument("--cases", type=case_ids, help="comma-separated truth cases (truth spec; no unit; None: all)")
+    b.add_argument("--effects", type=effect_ids, help="comma-separated effect ids (truth effect; no unit; None: all)")
     b.add_argument("--backend", choices=backends, default="3d", help="model of the diagnosis (no unit)")
     b.add_argument("--json", help="write the trials and figures to this file (JSON path; None: not written)")
     b.set_defaults(func=cmd_blindtest)

@@ -116,15 +116,28 @@ class FitProblem:
         W = self.W if Jn is None else self.whitener(self.all, Jn)
         return float(np.sum(W(z) ** 2))
 
+    @property
+    def column_bounds(self) -> np.ndarray:
+        """How far the calibration may move each column, in its own units: a nuisance to the edge of
+        its tolerance (sqrt 3 standard deviations of the uniform), a discretisation by its estimate."""
+        return np.array([np.sqrt(3.0)] * len(NUISANCE) + [1.0] * len(DISCRETISATIONS[self.fm.kind]))
+
     def calibrated(self, z: np.ndarray, train: np.ndarray, evaluate: np.ndarray, Jn: np.ndarray | None = None):
         """Residuals z[evaluate] after the nuisance calibration learnt on z[train].
 
-        nu = argmin |z_train + J_train nu|^2 + |nu|^2 (the nuisances within their tolerances;
-        profiling nu out of this is the whitened chi2, Woodbury), applied to the evaluated rows.
+        nu = argmin |z_train + J_train nu|^2 + |nu|^2 with each nu within :attr:`column_bounds`
+        (the nuisances inside their tolerances: a material datum cannot explain a gap it is known
+        not to have), applied to the evaluated rows.
         """
+        from scipy.optimize import lsq_linear
+
         Jn = self.Jn if Jn is None else Jn
         J = Jn[train]
-        nu = -np.linalg.solve(J.T @ J + np.eye(J.shape[1]), J.T @ z[train])
+        m = J.shape[1]
+        A = np.vstack([J, np.eye(m)])
+        b = np.concatenate([-z[train], np.zeros(m)])
+        lim = self.column_bounds
+        nu = lsq_linear(A, b, bounds=(-lim, lim)).x
         return z[evaluate] + Jn[evaluate] @ nu
 
     def z(self, effects) -> np.ndarray:

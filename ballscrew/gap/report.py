@@ -3,20 +3,33 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
-from ballscrew.jsonio import write_json
+from ballscrew import jsonio
 
 from .diagnose import Diagnosis
 from .effects import CATALOGUE
 from .measurements import Campaign
 
 
-def _cell(v) -> str:
-    """A Markdown table cell: pipes and angle brackets of user names escaped."""
-    return str(v).replace("|", "\\|").replace("<", "&lt;").replace(">", "&gt;")
+def _code(text) -> str:
+    """``text`` as a Markdown code span: a fence longer than any backtick run inside, one line."""
+    text = " ".join(str(text).split())
+    runs = [len(r) for r in re.findall(r"`+", text)]
+    fence = "`" * (max(runs, default=0) + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
+_CELL_ESCAPES = {"\\": "\\\\", "|": "\\|", "<": "&lt;", ">": "&gt;", "&": "&amp;", "`": "\\`"}
+
+
+def _cell(text) -> str:
+    """``text`` as the content of a Markdown table cell: one line, no table or HTML syntax."""
+    return "".join(_CELL_ESCAPES.get(ch, ch) for ch in " ".join(str(text).split()))
 
 
 def _flat(by_effect: dict) -> dict:
@@ -41,17 +54,17 @@ def _where_text(d: Diagnosis) -> str:
         s = sens[0]
         txt += (
             f"The largest temperature residual is {s['residual_K']:+.2f} K (z = {s['z']:+.1f}) at sensor "
-            f"`{_cell(s['sensor'])}` ({s['component']}, x = {s['x_mm']:.0f} mm) in test `{_cell(s['test_id'])}`. "
+            f"{_code(s['sensor'])} ({s['component']}, x = {s['x_mm']:.0f} mm) in test {_code(s['test_id'])}. "
         )
     if steps:
         s = steps[0]
         txt += (
             f"The largest displacement residual is {s['residual_um']:+.3f} um (z = {s['z']:+.1f}) at "
-            f"{s['force_N']:.0f} N in test `{_cell(s['test_id'])}`. "
+            f"{s['force_N']:.0f} N in test {_code(s['test_id'])}. "
         )
     dec = max(w["decomposition"], key=lambda r: abs(r["offset_um"]) + abs(r["slope_um_per_kN"]))
     txt += (
-        f"Split into shape, the largest displacement gap (test `{_cell(dec['test_id'])}`) is an offset of "
+        f"Split into shape, the largest displacement gap (test {_code(dec['test_id'])}) is an offset of "
         f"{dec['offset_um']:+.3f} um, a slope of {dec['slope_um_per_kN']:+.3f} um/kN and a curvature of "
         f"{dec['curvature']:+.4f} um/kN^2. "
     )
@@ -89,9 +102,9 @@ def _which_text(d: Diagnosis) -> str:
         sep = d.separating or {}
         where = (
             f"a temperature sensor on {sep.get('component')} at x = {sep.get('x_mm', 0):.0f} mm in test "
-            f"`{_cell(sep.get('test_id'))}`"
+            f"{_code(sep.get('test_id'))}"
             if sep.get("kind") == "temperature"
-            else f"the displacement at {sep.get('force_N', 0):.0f} N in test `{_cell(sep.get('test_id'))}`"
+            else f"the displacement at {sep.get('force_N', 0):.0f} N in test {_code(sep.get('test_id'))}"
         )
         return (
             f"**Which.** The data cannot tell {' and '.join('`%s`' % e for e in d.best)} apart "
@@ -178,8 +191,12 @@ def _model_lines(d: Diagnosis) -> list[str]:
 
 
 def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str) -> None:
-    lines = [f"# Sim-to-real gap: `{_cell(spec_name)}`", "", f"Verdict: **{d.verdict}**"
-             + (f" ({', '.join(d.best)})" if d.best else ""), ""]  # fmt: skip
+    lines = [
+        f"# Sim-to-real gap: {_code(spec_name)}",
+        "",
+        f"Verdict: **{d.verdict}**" + (f" ({', '.join(d.best)})" if d.best else ""),
+        "",
+    ]
     for a in answers(d, campaign):
         lines += [a, ""]
     lines += _model_lines(d)
@@ -243,13 +260,18 @@ def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str)
 
 
 def write_report_json(path: Path, d: Diagnosis) -> None:
-    write_json(path, d.to_json())
+    jsonio.write(path, d.to_json())
 
 
 def write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
+    with matplotlib.rc_context({"text.parse_math": False}):  # test ids and sensor names are no TeX
+        _write_plots(folder, d, campaign)
+
+
+def _write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
     import matplotlib.pyplot as plt
 
     # residuals per sensor along the axis

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew import jsonio
 from ballscrew.errors import InputError
-from ballscrew.jsonio import write_json
 from ballscrew.physics.friction import friction_torque_Nm, preload_normal_load_N
 
 from .effects import effect_inputs
@@ -215,4 +215,4 @@ def write_synth(out: str | Path, result: SynthResult, truth_file: str | Path | N
     """Write the campaign folder and, separately, the truth."""
     write_campaign(out, result.campaign)
     if truth_file is not None:
-        write_json(truth_file, result.truth)
+        jsonio.write(truth_file, result.truth)

@@ -195,17 +195,23 @@ def _write_rows(path, header, rows) -> Path:
     return path
 
 
-def write_compensation_csv(path, res: PositioningResult) -> Path:
-    """``compensation.csv``: position_mm, error_um, screw_growth_um, offset_mm, one
+def compensation_rows(res: PositioningResult) -> list[dict]:
+    """The rows of ``compensation.csv``: position_mm, error_um, screw_growth_um, offset_mm, one
     ``{sensor}_T_C`` per temperature sensor."""
-    names = list(res.sensor_T_C)
-    header = ["position_mm", "error_um", "screw_growth_um", "offset_mm"] + [sensor_column(n) for n in names]
-    rows = [
-        [repr(float(v)) for v in (res.position_mm[i], res.error_um[i], res.screw_growth_um[i], res.offset_mm[i])]
-        + [repr(float(res.sensor_T_C[n][i])) for n in names]
-        for i in range(len(res.position_mm))
-    ]
-    return _write_rows(path, header, rows)
+    out = []
+    for i in range(len(res.position_mm)):
+        row = {"position_mm": float(res.position_mm[i]), "error_um": float(res.error_um[i]),
+               "screw_growth_um": float(res.screw_growth_um[i]), "offset_mm": float(res.offset_mm[i])}  # fmt: skip
+        row.update({sensor_column(n): float(v[i]) for n, v in res.sensor_T_C.items()})
+        out.append(row)
+    return out
+
+
+def write_compensation_csv(path, res: PositioningResult) -> Path:
+    """``compensation.csv`` (:func:`compensation_rows`)."""
+    rows = compensation_rows(res)
+    header = list(rows[0]) if rows else ["position_mm", "error_um", "screw_growth_um", "offset_mm"]
+    return _write_rows(path, header, [[repr(r[c]) for c in header] for r in rows])
 
 
 def write_screw_growth_csv(path, res: PositioningResult) -> Path:

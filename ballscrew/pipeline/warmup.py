@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew import jsonio
 from ballscrew import spec as spec_mod
 from ballscrew.errors import InputError
-from ballscrew.jsonio import write_json
 
 from . import positioning as pos
 from .cache import StageCache, default_cache_dir
@@ -330,6 +330,6 @@ def warmup(spec, out=None, *, backend: str = "3d", cache_dir="default", force: b
                 from .run import _wrap
 
                 _wrap("outputs", warmup_outputs.write_all, result, tmp)
-            write_json(tmp / "summary.json", warmup_outputs.summary(result))
+            jsonio.write(tmp / "summary.json", warmup_outputs.summary(result))
         result = dataclasses.replace(result, out=Path(out))
     return result
