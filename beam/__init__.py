@@ -1,4 +1,4 @@
-"""Beam model of the preloaded double-nut ball screw (DESIGN 3.5).
+"""Beam model of the preloaded double-nut ball screw (docs/physics.md, beam model).
 
 Bar elements for screw, nuts and spacer; every ball a Hertz spring between screw and nut; the
 preload found as the reference state with no load; thermal strains from the reduced temperatures;

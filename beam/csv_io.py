@@ -1,4 +1,4 @@
-"""CSV writers for the beam results (column names fixed by DESIGN 4)."""
+"""CSV writers for the beam results (column names fixed by docs/formats.md)."""
 
 from __future__ import annotations
 

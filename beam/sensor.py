@@ -1,4 +1,4 @@
-"""The displacement reading as the bench takes it: two points and a fixture (DESIGN: sensors).
+"""The displacement reading as the bench takes it: two points and a fixture (docs/physics.md: sensors).
 
 An LVDT's head touches nut 1 at x_n; its body sits on a fixture mounted on the screw at x_s.
 From the preloaded isothermal state the sensor reads

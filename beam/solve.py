@@ -1,4 +1,4 @@
-"""Preload reference state, thermal continuation and external load steps (DESIGN 3.5).
+"""Preload reference state, thermal continuation and external load steps (docs/physics.md, beam model).
 
 Sequence (reference section 3.4.1, Figure 14; section 4.5):
 
@@ -161,7 +161,7 @@ def solve(
     contact : hertz.BallContact, optional (default ``hertz.ball_contact(spec)``)
     radial_factor : float, optional
         scale of the radial thermal growth in the ball approach; default 1 when
-        ``spec.beam.radial_thermal_growth`` is set, else 0 (the axial model of DESIGN 3.5).
+        ``spec.beam.radial_thermal_growth`` is set, else 0 (the axial model of docs/physics.md, beam model).
     fixture_dT_K : float
         temperature of the displacement sensor's fixture above the reference [K]; its growth
         enters the reading (:mod:`beam.sensor`).

@@ -13,7 +13,7 @@ diagnosis's reduced model uses it with h frozen, :mod:`gap.bench_thermal`) and s
   the contact conductance h_c per unit nut-bore area, nut 1 to the table, bearings to their seats;
   bonded spacer ends share the nut's end temperature.  A 1D bar carries the cross-section mean
   temperature, so each connection adds the radial conduction from the contact surface to each
-  part's mean: 1/(8 pi k) per unit length for a solid cylinder (parabolic profile, DESIGN 6's
+  part's mean: 1/(8 pi k) per unit length for a solid cylinder (parabolic profile, the verification references'
   solid-cylinder form) and ln(r_m / r) / (2 pi k) for an annulus to its area-mean radius
   r_m = sqrt((r_i^2 + r_o^2) / 2) (an approximation of this module);
 - heat sources: the friction heat Q_ns = M omega (eq. 3.5, M from the torque curve or eq. 3.6 via
@@ -69,7 +69,7 @@ class PartNetwork:
     bars : dict part -> :class:`beam.network1d.Bar`
     faces : tuple of :class:`beam.network1d.Face` (h callables of the mean surface temperature)
     links : tuple of :class:`beam.network1d.Link`
-    places : dict source name -> (bar, x0_m, x1_m): where each named heat source of DESIGN 3.2
+    places : dict source name -> (bar, x0_m, x1_m): where each named heat source of docs/physics.md, heat sources
         (``nut1_raceway``, ``nut2_raceway``, ``screw_band``, ``heat_pad`` with a table,
         ``table_heat``, ``bearing_fixed``, ``bearing_floating``) is spread uniformly
     """

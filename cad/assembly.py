@@ -84,7 +84,7 @@ def part_solids(spec, helix: bool = False) -> dict[str, cq.Solid]:
     """One cadquery solid per part of ``spec``, in ``spec.parts`` order (mm).
 
     With ``helix`` the screw carries its helical ball groove (CAD detail; the thermal model and the
-    mesher use the solid of revolution, DESIGN 3.1).
+    mesher use the solid of revolution, docs/physics.md, geometry).
     """
     solids = {}
     for part in spec.parts:

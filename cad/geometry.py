@@ -1,6 +1,6 @@
 """Part geometry of a spec as plain numbers: revolution profiles and the table box (millimetres).
 
-Screw, nuts, spacer and bearing housings are solids of revolution about +x (DESIGN 3.1: the helix is
+Screw, nuts, spacer and bearing housings are solids of revolution about +x (docs/physics.md, geometry: the helix is
 simplified away, the ball track is the radial gap between nut bore and screw crest).  Each is a
 closed polygon in the (x, r) half-plane; revolving it gives one face per polygon edge, so every x at
 which a face role changes is a vertex of the profile.
@@ -109,7 +109,7 @@ def nut_profile(spec, nut: str) -> list[tuple[float, float]]:
     if not rb > R:
         raise GeometryError(
             f"{nut}.bore_diameter_mm: got {n.bore_diameter_mm}; must exceed screw.outer_diameter_mm="
-            f"{spec.screw.outer_diameter_mm} (the radial gap of DESIGN 3.1)"
+            f"{spec.screw.outer_diameter_mm} (the radial gap of docs/physics.md, geometry)"
         )
     if not ro > rb:
         raise GeometryError(

@@ -3,7 +3,7 @@
 A Pt100 sits on a part's outer surface.  The spec names its place by ``face`` (top, bottom,
 front, back), by ``angle_deg`` around the axis on a cylindrical part (0 at the top, +z, 90 at
 +y), or by ``y_mm`` and ``z_mm``; this module turns that into the point (x, y, z) in mm in the
-spec's axes (DESIGN: x along the screw, z up).  The outer radius at x is that of the solid the
+spec's axes (docs/physics.md: x along the screw, z up).  The outer radius at x is that of the solid the
 CAD builds there: the screw crest or its bearing journal, a nut's body or flange, the spacer,
 a bearing housing; the table is a block of ``width_mm`` by ``bottom_z_mm..top_z_mm``.
 """

@@ -70,7 +70,7 @@ class FaceFE:
 
 def scaled_robin(faces: list[FaceFE], h_W_per_m2K: list[np.ndarray]) -> sp.csr_matrix:
     """sum_r int_Sr h u v dS with h constant per triangle of each face [W/K]: the Robin term of
-    eq. 4.10 for an h that varies over a face (radiation h_r linearised per triangle, DESIGN 3.3),
+    eq. 4.10 for an h that varies over a face (radiation h_r linearised per triangle, docs/physics.md, heat loss),
     the element matrices of a unit h scaled triangle by triangle, in one sparse conversion."""
     data = [(f.local * np.asarray(h, dtype=float)[None, None, :]).ravel() for f, h in zip(faces, h_W_per_m2K)]
     rows = np.concatenate([f.rows for f in faces])

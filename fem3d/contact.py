@@ -1,6 +1,6 @@
 """Thermal contact conductance between two faces whose meshes match node for node.
 
-A conductance h_c [W/(m2 K)] acts per unit area of the outer face of the pair (DESIGN 3.3): the
+A conductance h_c [W/(m2 K)] acts per unit area of the outer face of the pair (docs/physics.md, heat loss): the
 flux leaving the outer face is q = h_c (T_outer - T_inner), and the same heat enters the inner face
 (Incropera, *Fundamentals of Heat and Mass Transfer*, sec. 3.1.4, contact resistance
 R''_tc = 1 / h_c).  With M the outer face's P1 mass matrix (scikit-fem, :class:`~fem3d.assembly.FaceFE`)

@@ -195,7 +195,7 @@ def _first_role(mesh: TetMesh, *roles: str) -> str | None:
 
 
 def _face_for_part(spec, part: str, role: str) -> Face:
-    """Convection group, characteristic length and emissivity of ``{part}_air`` (DESIGN 3.3)."""
+    """Convection group, characteristic length and emissivity of ``{part}_air`` (docs/physics.md, heat loss)."""
     if part == "screw":
         group, d_mm = "screw", spec.screw.outer_diameter_mm
     elif part in ("nut1", "nut2"):

@@ -28,7 +28,7 @@ class Interface:
 
     ``outer_nodes[i]`` and ``inner_nodes[i]`` are corresponding nodes; mapping the facets of
     ``outer_role`` through that correspondence gives the facets of ``inner_role``.  The
-    conductance acts per unit area of the outer face (DESIGN 3.3).
+    conductance acts per unit area of the outer face (docs/physics.md, heat loss).
     """
 
     outer_role: str

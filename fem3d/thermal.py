@@ -1,7 +1,7 @@
 """Steady 3D heat conduction on the P1 tetra mesh: solve, heat balance, unit responses.
 
 The unknown is the rise theta = T - T_air.  For film coefficients h (convection plus linearised
-radiation, DESIGN 3.3) the discrete system is (reference eq. 4.10 with C dT/dt = 0)
+radiation, docs/physics.md, heat loss) the discrete system is (reference eq. 4.10 with C dT/dt = 0)
 
     (K + C + H(h)) theta = sum_s P_s f_s
 

@@ -1,4 +1,4 @@
-"""Reduction of the 3D temperature field onto the beam nodes (DESIGN 3.4, reference section 4.4).
+"""Reduction of the 3D temperature field onto the beam nodes (docs/physics.md, reduction, reference section 4.4).
 
 ``reduce_field(points_m, tets, T_C, tet_part, part_names, nodes_x_m)`` cuts each component's
 tetrahedra with the plane x = x_i of each of its beam nodes and integrates the P1 field exactly

@@ -1,4 +1,4 @@
-"""File formats of the reduction: ``reduced_temperatures.csv`` and the beam ``.vtu`` (DESIGN 4)."""
+"""File formats of the reduction: ``reduced_temperatures.csv`` and the beam ``.vtu`` (docs/formats.md)."""
 
 from __future__ import annotations
 

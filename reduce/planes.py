@@ -1,4 +1,4 @@
-"""Plane cuts of a tetrahedral mesh at the beam nodes of each component (DESIGN 3.4, reference
+"""Plane cuts of a tetrahedral mesh at the beam nodes of each component (docs/physics.md, reduction, reference
 section 4.4 / Figure 21).
 
 The geometry of the cuts does not depend on the field, so it is computed once

@@ -108,7 +108,7 @@ def test_temperature_dependent_h_reaches_fixed_point():
 
 
 def test_unit_responses_of_a_band_flux_on_a_rod_match_the_fourier_bessel_mean():
-    """DESIGN 6: R = 0.02, L = 1, k = 50, h = 10, q = 1000 W/m2 on 0.45..0.55 m: mean 20.5501 K at
+    """docs/verification.md: R = 0.02, L = 1, k = 50, h = 10, q = 1000 W/m2 on 0.45..0.55 m: mean 20.5501 K at
     0.5 m, 4.8784 K at the end.  The 1D fin neglects the radial gradient (Bi = hR/k = 0.004)."""
     Rr, L, kr, h, q, n = 0.02, 1.0, 50.0, 10.0, 1000.0, 1000
     rod = Bar("rod", np.linspace(0.0, L, n + 1), np.full(n, math.pi * Rr**2), kr)

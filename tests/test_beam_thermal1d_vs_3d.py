@@ -1,4 +1,4 @@
-"""The 1D fast path against 3D conduction + reduction on the reference bench (DESIGN 3.5).
+"""The 1D fast path against 3D conduction + reduction on the reference bench (docs/physics.md, beam model).
 
 Issue 5 asks both to agree within 0.3 K per node at the nuts.  The 3D side is the project's own
 pipeline (cad -> fem3d.mesh_spec -> fem3d.thermal -> reduce) at the spec's mesh sizes; the two

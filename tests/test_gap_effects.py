@@ -6,7 +6,7 @@ import pytest
 
 from ballscrew.gap import effects as fx
 
-DESIGN_IDS = (
+INTERFACE_IDS = (
     "heat_partition",
     "contact_conductance",
     "convection",
@@ -25,10 +25,10 @@ DESIGN_IDS = (
 
 
 def test_ids_are_the_design_interface():
-    assert fx.EFFECT_IDS == DESIGN_IDS
+    assert fx.EFFECT_IDS == INTERFACE_IDS
 
 
-@pytest.mark.parametrize("eid", DESIGN_IDS)
+@pytest.mark.parametrize("eid", INTERFACE_IDS)
 def test_every_effect_is_complete(eid):
     e = fx.get(eid)
     assert e.stage in ("thermal", "structural") and len(e.description) > 20 and "\n" not in e.description

@@ -15,7 +15,7 @@ T_AIR = 20.0
 
 
 def test_band_flux_cylinder_reduced_means():
-    """DESIGN 6: R = 0.02 m, L = 1 m, k = 50, h = 10, q = 1000 W/m2 on 0.45..0.55 m, adiabatic ends:
+    """docs/verification.md: R = 0.02 m, L = 1 m, k = 50, h = 10, q = 1000 W/m2 on 0.45..0.55 m, adiabatic ends:
     cross-section means 20.5501 K at mid-band and 4.8784 K at the end (Fourier-Bessel series)."""
     R, L, band, q = 0.02, 1.0, (0.45, 0.55), 1000.0
     mesh = mesh_cylinder(R, L, 0.004, band_m=band)

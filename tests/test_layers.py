@@ -50,7 +50,7 @@ ALLOWED = {
         "ballscrew",
     },
 }
-# libraries whose state the lower stages keep inside cad/ and fem3d/ (DESIGN: reduce and beam take arrays)
+# libraries whose state the lower stages keep inside cad/ and fem3d/ (docs/physics.md: reduce and beam take arrays)
 FORBIDDEN_LIBS = {
     "reduce": {"gmsh", "cadquery", "OCP", "skfem"},
     "beam": {"gmsh", "cadquery", "OCP", "skfem", "pyvista"},

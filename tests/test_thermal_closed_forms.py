@@ -1,4 +1,4 @@
-"""The 3D steady thermal solver against closed forms (DESIGN 6), meshed by fem3d.mesh.
+"""The 3D steady thermal solver against closed forms (docs/verification.md), meshed by fem3d.mesh.
 
 Each case: mesh with the project's mesher, solve with ``fem3d.thermal.solve``, compare nodal values
 with a series or closed form evaluated at the nodes' own positions (the faceted mesh has its
@@ -80,7 +80,7 @@ def finite_cylinder_series(r, x, R=0.05, L=0.2, k=20.0, h_side=100.0, h_0=50.0, 
 
 
 def test_series_reproduce_design_numbers():
-    """The series above give DESIGN 6's worked numbers before they judge the solver."""
+    """The series above give docs/verification.md's worked numbers before they judge the solver."""
     assert band_flux_series(0.02, 0.5) == pytest.approx(20.6295, abs=1e-4)
     assert band_flux_series(0.0, 0.5, mean=True) == pytest.approx(20.5501, abs=1e-4)
     assert band_flux_series(0.0, 0.0, mean=True) == pytest.approx(4.8784, abs=1e-4)
@@ -90,7 +90,7 @@ def test_series_reproduce_design_numbers():
 
 # ----------------------------------------------------------------------------- solver cases
 def test_solid_cylinder_generation_and_convection():
-    """theta(r) = qR/(2h) + q(R^2 - r^2)/(4k) (DESIGN 6), adiabatic ends."""
+    """theta(r) = qR/(2h) + q(R^2 - r^2)/(4k) (docs/verification.md), adiabatic ends."""
     R, L, k, h, q = 0.02, 0.1, 50.0, 100.0, 1e6
     mesh = mesh_cylinder(R, L, 0.003)
     power = q * mesh.tet_volumes_m3().sum()
@@ -144,7 +144,7 @@ def test_band_flux_on_cylinder():
 
 
 def test_coaxial_cylinders_gap_conductance():
-    """Jump Q'/(2 pi a h_c) across the gap (DESIGN 6); all heat of the inner body crosses it."""
+    """Jump Q'/(2 pi a h_c) across the gap (docs/verification.md); all heat of the inner body crosses it."""
     a, b, L, k, h_c, h, q = 0.02, 0.04, 0.1, 50.0, 300.0, 20.0, 1e5
     mesh = mesh_coaxial(a, b, L, 0.004)
     iface = mesh.interfaces[0]

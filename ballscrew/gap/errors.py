@@ -6,7 +6,7 @@ from ballscrew.errors import InputError
 
 
 class MeasurementError(InputError):
-    """A defect in a measurement folder (DESIGN 4.1).
+    """A defect in a measurement folder (docs/formats.md).
 
     ``file``, ``line`` (1-based, the header is line 1; ``None`` for whole-file defects) and
     ``column`` name where the defect sits; the message says what was found and what is allowed.

@@ -1,4 +1,4 @@
-"""The measurement folder of DESIGN 4.1 loaded into validated tables.
+"""The measurement folder of docs/formats.md loaded into validated tables.
 
 ```
 tests.toml            [[test]] id, kind ("static" | "thermal"), ambient_C, rpm,
@@ -484,7 +484,7 @@ def load_campaign(folder: str | Path, spec) -> Campaign:
     Parameters
     ----------
     folder : path
-        the measurement folder (DESIGN 4.1).
+        the measurement folder (docs/formats.md).
     spec : spec.Spec
         components named in ``temperatures.csv`` must be solids of this spec.
 

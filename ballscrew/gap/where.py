@@ -2,7 +2,7 @@
 
 Residuals are measured minus model, z = residual / std.  The displacement residual of each test is
 split into offset, slope (a stiffness error) and curvature by a least-squares quadratic in the
-force [kN].  The stage substitution of DESIGN 5 runs the structural stage on the measured
+force [kN].  The stage substitution of docs/diagnosis.md runs the structural stage on the measured
 temperatures: the share of the displacement gap (sum of z^2) that disappears lies in the thermal
 stage, the rest in the structural stage.
 """

@@ -1,4 +1,4 @@
-"""Convection and linearised radiation coefficients (DESIGN 3.3, reference section 3.2.5).
+"""Convection and linearised radiation coefficients (docs/physics.md, heat loss, reference section 3.2.5).
 
 Pure numpy: the 3D solver (:mod:`fem3d.thermal`) and the 1D fast path (:mod:`beam.thermal1d`) both
 use these.  Every function accepts array surface temperatures ``T_s_C`` and returns h in W/(m2 K).
@@ -31,7 +31,7 @@ MORGAN_TABLE = (
 
 
 def nusselt_forced(Re, Pr):
-    """Nu = 0.664 Re^0.5 Pr^(1/3) (reference eq. 3.9, with DESIGN 3.3's correction: a product)."""
+    """Nu = 0.664 Re^0.5 Pr^(1/3) (reference eq. 3.9, the thesis prints a sum where the correlation has a product)."""
     return 0.664 * np.sqrt(Re) * np.cbrt(Pr)
 
 

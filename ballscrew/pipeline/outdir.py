@@ -12,7 +12,7 @@ the current folder is refused too, as is a place that cannot be written; each re
 exclusive lock (``fcntl.flock`` on ``.<name>.lock`` beside the target, so concurrent writers of
 one folder take turns), the target is checked again, moved aside and the new folder renamed into
 place, with SIGINT and SIGTERM held back over the renames.  An error, an interrupt or a failed
-solve leaves the previous folder as it was and no partial one (DESIGN 2).  The temporary names
+solve leaves the previous folder as it was and no partial one (docs/architecture.md).  The temporary names
 carry the process id, so folders of a process killed with SIGKILL are swept by the next writer.
 """
 

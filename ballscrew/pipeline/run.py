@@ -1,4 +1,4 @@
-"""The pipeline: spec -> CAD -> mesh -> thermal -> reduce -> beam -> outputs (DESIGN 1 and 4).
+"""The pipeline: spec -> CAD -> mesh -> thermal -> reduce -> beam -> outputs (docs/architecture.md, docs/formats.md).
 
 ``run(spec)`` is the Python API (for notebooks); ``ballscrew run`` calls it with an output folder.
 Meshing and the thermal field are cached by content (:mod:`pipeline.cache`); the beam always runs.
@@ -309,7 +309,7 @@ def run(
     Parameters
     ----------
     spec : Spec or path
-    out : folder for the outputs of DESIGN 4, replaced atomically (None: compute only); only a new,
+    out : folder for the outputs of docs/formats.md, replaced atomically (None: compute only); only a new,
         empty or previous output folder is replaced (:mod:`pipeline.outdir`)
     cache_dir : stage cache folder; "default" = $BALLSCREW_CACHE or ~/.cache/ballscrew; None = off
     force : recompute every stage, ignoring the cache
@@ -389,7 +389,7 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) ->
 
 
 def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Path, render: bool = True):
-    """Every file of DESIGN 4 (but summary.json, written last by :func:`run`) into ``folder``."""
+    """Every file of docs/formats.md (but summary.json, written last by :func:`run`) into ``folder``."""
     import shutil
 
     import beam

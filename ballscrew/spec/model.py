@@ -1,7 +1,7 @@
 """The ball-screw specification: frozen dataclasses with units in every field name.
 
 Lengths in the spec are in millimetres (``_mm``), forces in newtons, temperatures in degrees
-Celsius; the ``*_m`` properties give SI values for the solvers.  Geometry convention (DESIGN 2):
+Celsius; the ``*_m`` properties give SI values for the solvers.  Geometry convention (docs/architecture.md):
 the screw axis is +x, x = 0 is the screw end at the fixed bearing.
 """
 
@@ -226,7 +226,7 @@ class Air:
 
 @dataclass(frozen=True)
 class Thermal:
-    nut_screw_conductance_W_per_m2K: float = num(**G_BOUNDS, doc="per unit nut-bore area (DESIGN 3.3)")
+    nut_screw_conductance_W_per_m2K: float = num(**G_BOUNDS, doc="per unit nut-bore area (docs/physics.md, heat loss)")
     nut_table_conductance_W_per_m2K: float | None = opt(**G_BOUNDS, doc="absent: bonded")
     spacer_nut_conductance_W_per_m2K: float | None = opt(**G_BOUNDS, doc="absent: bonded")
     bearing_screw_conductance_W_per_m2K: float | None = opt(**G_BOUNDS, doc="absent: bonded")
