@@ -203,20 +203,9 @@ def part_network(
         return m
 
     # ---------------------------------------------------------------- convecting faces
-    groups = {"screw": ("screw", spec.screw.outer_diameter_mm * 1e-3)}
-    for n in NUTS:
-        groups[n] = ("nuts", getattr(spec, n).outer_diameter_mm * 1e-3)
-    if spec.spacer is not None:
-        groups["spacer"] = ("other", spec.spacer.outer_diameter_mm * 1e-3)
-    if spec.table is not None:
-        groups["table"] = ("other", (spec.table.top_z_mm - spec.table.bottom_z_mm) * 1e-3)
-    for bname in ("bearing_fixed", "bearing_floating"):
-        if getattr(spec, bname) is not None:
-            groups[bname] = ("resting", getattr(spec, bname).outer_diameter_mm * 1e-3)
-
     for p in parts:
         x = bars[p].x_m
-        group, dchar = groups[p]
+        group, dchar = conv.surface_group(spec, p)
         h = h_of(group, dchar)
         if p == "screw":
             cover = covered(p, ["nut1", "nut2", "bearing_fixed", "bearing_floating"])

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ballscrew.errors import InputError
+from ballscrew.physics import convection as conv
 from ballscrew.physics import friction as _src
 
 from .tetmesh import TetMesh
@@ -196,24 +197,14 @@ def _first_role(mesh: TetMesh, *roles: str) -> str | None:
 
 def _face_for_part(spec, part: str, role: str) -> Face:
     """Convection group, characteristic length and emissivity of ``{part}_air`` (docs/physics.md, heat loss)."""
-    if part == "screw":
-        group, d_mm = "screw", spec.screw.outer_diameter_mm
-    elif part in ("nut1", "nut2"):
-        group, d_mm = "nuts", getattr(spec, part).outer_diameter_mm
-    elif part == "spacer":
-        group, d_mm = "other", spec.spacer.outer_diameter_mm
-    elif part == "table":
-        # free convection of the block, its height as the length scale (assumed)
-        group, d_mm = "other", spec.table.top_z_mm - spec.table.bottom_z_mm
-    elif part in ("bearing_fixed", "bearing_floating"):
-        group, d_mm = "resting", getattr(spec, part).outer_diameter_mm
-    else:
+    if part not in spec.parts:
         raise ThermalProblemError(f"mesh role {role!r}: part {part!r} unknown to the spec; allowed: {list(spec.parts)}")
+    group, d_m = conv.surface_group(spec, part)
     setting = getattr(spec.thermal.convection, "other" if group == "resting" else group)
     eps = spec.material_of(part).emissivity if spec.thermal.radiation else 0.0
     if isinstance(setting, float):
         return Face(role, h_W_per_m2K=setting, emissivity=eps)
-    return Face(role, group=group, diameter_m=d_mm * 1e-3, emissivity=eps)
+    return Face(role, group=group, diameter_m=d_m, emissivity=eps)
 
 
 def _contact_for(spec, outer: str, inner: str) -> ContactPair:

@@ -160,3 +160,24 @@ def h_radiation_tangent_W_per_m2K(emissivity, T_s_C):
     (the secant coefficient of :func:`h_radiation_W_per_m2K` reproduces the state itself)."""
     Ts = np.asarray(T_s_C, dtype=float) + KELVIN
     return 4.0 * emissivity * SIGMA_W_PER_M2K4 * Ts**3
+
+
+def surface_group(spec, part: str) -> tuple[str, float]:
+    """(surface group, characteristic length [m]) of a part's surfaces exposed to air.
+
+    The screw turns (``"screw"``, its crest diameter), the nuts translate with the table
+    (``"nuts"``, their outer diameter), the spacer and the table translate too (``"other"``; the
+    table's height is its length scale, an assumption for free convection of the block), the
+    bearing housings rest (``"resting"``).  Used by the 3D and the 1D thermal models alike.
+    """
+    if part == "screw":
+        return "screw", spec.screw.outer_diameter_mm * 1e-3
+    if part in ("nut1", "nut2"):
+        return "nuts", getattr(spec, part).outer_diameter_mm * 1e-3
+    if part == "spacer":
+        return "other", spec.spacer.outer_diameter_mm * 1e-3
+    if part == "table":
+        return "other", (spec.table.top_z_mm - spec.table.bottom_z_mm) * 1e-3
+    if part in ("bearing_fixed", "bearing_floating"):
+        return "resting", getattr(spec, part).outer_diameter_mm * 1e-3
+    raise InputError(f"part {part!r}: no surface group; allowed: {list(spec.parts)}")
