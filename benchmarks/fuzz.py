@@ -358,7 +358,7 @@ def fuzz_measured_cli(n: int, seed: int, timeout_s: float, work: Path, env: dict
         folder = work / f"mc_{i}"
         what = mutate_folder(rng, good, folder, valid=i % 2 == 0)
         out = work / f"rep_{i}"
-        args = ["diagnose", str(fz.REF), "--measured", str(folder), "--out", str(out), "--backend", "reduced"]
+        args = ["diagnose", str(fz.REF), "--measured", str(folder), "--out", str(out), "--backend", "1d"]
         proc = run_cli([*args, "--no-heldout", "--no-plots"], timeout_s, env)
         kind, detail = classify_cli(proc, out)
         counts[kind] += 1

@@ -170,6 +170,12 @@ def add_subcommands(sub) -> None:
     """
     fmt = argparse.ArgumentDefaultsHelpFormatter
     backends = ("1d", "3d")
+    _add_diagnose(sub, fmt, backends)
+    _add_synth(sub, fmt, backends)
+    _add_blindtest(sub, fmt, backends)
+
+
+def _add_diagnose(sub, fmt, backends) -> None:
     d = sub.add_parser(
         "diagnose", help="diagnose the sim-to-real gap against a measurement folder", formatter_class=fmt
     )
@@ -187,6 +193,8 @@ def add_subcommands(sub) -> None:
                    help="write report.md and report.json without the residual plots (flag, no unit)")  # fmt: skip
     d.set_defaults(func=cmd_diagnose)
 
+
+def _add_synth(sub, fmt, backends) -> None:
     s = sub.add_parser("synth", help="write a synthetic measurement campaign with a hidden cause", formatter_class=fmt)
     s.add_argument("spec", help="spec file (TOML)")
     s.add_argument("--truth", choices=("effect", "spec"), default="effect",
@@ -220,6 +228,8 @@ def add_subcommands(sub) -> None:
                         "at half the beam element")  # fmt: skip
     s.set_defaults(func=cmd_synth)
 
+
+def _add_blindtest(sub, fmt, backends) -> None:
     b = sub.add_parser("blindtest", help="hidden causes through synth and diagnose: confusion matrix",
                        formatter_class=fmt)  # fmt: skip
     b.add_argument("--spec", default=str(DEFAULT_SPEC), help="spec the trials run on (TOML path)")

@@ -384,52 +384,70 @@ def diagnose(
     scan : start-scan points of each single-effect fit
     progress : callable(stage, done, total), optional
     """
-    t0 = time.perf_counter()
+    clock = _Clock()
     ids = fx.check_ids(effect_ids)
     fm = ForwardModel(spec, campaign, backend, mesh=mesh)
     P = FitProblem(fm, campaign, progress)
     F = _Fitter(P, fm.spec, scan)
     z0 = P.z(None)
     chi2_0 = P.chi2(z0)
-    timings = {"setup": time.perf_counter() - t0}
-
-    t1 = time.perf_counter()
+    clock.lap("setup")
     singles = F.singles(ids, progress)
-    order = sorted(ids, key=lambda e: singles[e][1].bic)
-    states, covs = _refine(P, F, singles, order, chi2_0, threshold)
+    states, covs = _refine(P, F, singles, sorted(ids, key=lambda e: singles[e][1].bic), chi2_0, threshold)
     # ranked by BIC, each refined effect's under the covariance at its own state; Delta BIC is
     # against the null model's chi2 under the nominal covariance, one baseline for all
     order = sorted(ids, key=lambda e: singles[e][1].bic)
-    timings["single_fits"] = time.perf_counter() - t1
-
-    t1 = time.perf_counter()
+    clock.lap("single_fits")
     dec = _decide(P, F, singles, order, chi2_0, threshold, states, covs)
-    timings["selection"] = time.perf_counter() - t1
+    clock.lap("selection")
+    rows = _ranking(P, F, singles, order, dec, z0, chi2_0, states, covs, heldout, progress)
+    clock.lap("heldout")
+    where, base, best = _where(fm, campaign, spec, dec["final"])
+    separating = _separating(fm, campaign, singles, dec)
+    clock.lap("where")
+    return _diagnosis(P, fm, campaign, spec, dec, rows, where, separating, base, best, chi2_0, clock.timings)
 
-    t1 = time.perf_counter()
-    can_hold = heldout and len(campaign.tests) > 1
+
+class _Clock:
+    """Wall time per phase, and the total."""
+
+    def __init__(self):
+        self.t0 = self.t = time.perf_counter()
+        self.timings: dict = {}
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.timings[name] = now - self.t
+        self.timings["total"] = now - self.t0
+        self.t = now
+
+
+def _ranking(P, F, singles, order, dec, z0, chi2_0, states, covs, heldout, progress) -> list:
+    """The ranking rows, the leading effects (and the verdict's) checked on held-out tests."""
+    can_hold = heldout and len(P.c.tests) > 1
     checked = set(order[:HELDOUT_TOP]) | set(dec["best"]) | {e for e, _ in dec["twins"]}
     rows = []
     for k, e in enumerate(order):
-        with fm.linearised(states.get(e)):
+        with P.fm.linearised(states.get(e)):
             rows.append(_row(P, F, e, singles[e], chi2_0, z0, can_hold and e in checked, covs.get(e)))
         if progress is not None:
             progress("held-out checks", k + 1, len(order))
-    timings["heldout"] = time.perf_counter() - t1
     if not can_hold:
         dec["notes"].append("held-out check not run" + (" (one test only)" if heldout else " (--no-heldout)"))
+    dec["heldout"] = can_hold
+    return rows
 
-    t1 = time.perf_counter()
-    where, base, best = _where(fm, campaign, spec, dec["final"])
-    separating = None
-    if dec["verdict"] == "indistinguishable":
-        a, b = dec["best"]
-        separating = separating_measurement(
-            fm, campaign, to_effects(*_pair(singles, a)), to_effects(*_pair(singles, b))
-        )
-        separating.update(effects=[a, b], correlation=dict(dec["twins"])[b])
-    timings["where"] = time.perf_counter() - t1
-    timings["total"] = time.perf_counter() - t0
+
+def _separating(fm, campaign, singles, dec) -> dict | None:
+    if dec["verdict"] != "indistinguishable":
+        return None
+    a, b = dec["best"]
+    sep = separating_measurement(fm, campaign, to_effects(*_pair(singles, a)), to_effects(*_pair(singles, b)))
+    sep.update(effects=[a, b], correlation=dict(dec["twins"])[b])
+    return sep
+
+
+def _diagnosis(P, fm, campaign, spec, dec, rows, where, separating, base, best, chi2_0, timings) -> Diagnosis:
     model = _model_info(fm, spec, campaign)
     model["thermal_solves"] = fm.n_solves
     n = len(P.y)
@@ -442,7 +460,7 @@ def diagnose(
         dec["verdict"], dec["best"], rows, where, dec["selection"], separating, n, chi2_0,
         dec.get("chi2_after", chi2_0), noise, base.T_C, base.displacement_um,
         None if best is None else best.T_C, None if best is None else best.displacement_um,
-        dec["final"] or {}, timings, model, dec["notes"], can_hold,
+        dec["final"] or {}, timings, model, dec["notes"], dec["heldout"],
     )  # fmt: skip
 
 

@@ -190,17 +190,8 @@ def _model_lines(d: Diagnosis) -> list[str]:
                {"x_mm": "{:.1f}", "y_mm": "{:.1f}", "z_mm": "{:.1f}"}) + [""]  # fmt: skip
 
 
-def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str) -> None:
+def _ranking_lines(d: Diagnosis) -> list[str]:
     lines = [
-        f"# Sim-to-real gap: {_code(spec_name)}",
-        "",
-        f"Verdict: **{d.verdict}**" + (f" ({', '.join(d.best)})" if d.best else ""),
-        "",
-    ]
-    for a in answers(d, campaign):
-        lines += [a, ""]
-    lines += _model_lines(d)
-    lines += [
         "## Effect ranking (each effect fitted alone)",
         "",
         "RMS normalised by the measurement std, after calibrating the nuisance material data within their "
@@ -228,16 +219,20 @@ def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str)
             ["effects", "delta_bic", "chi2"],
             {"delta_bic": "{:.1f}", "chi2": "{:.1f}"},
         )
+    return lines
+
+
+def _stage_lines(d: Diagnosis) -> list[str]:
     share = d.where["stage_share"]
-    lines += ["", "## Stage substitution", ""]
     if share["thermal"] is None:
-        lines.append(f"The stage split is {share['note']}.")
-    else:
-        lines.append(
+        return ["", "## Stage substitution", "", f"The stage split is {share['note']}."]
+    return ["", "## Stage substitution", "",
             f"Displacement chi2 with the computed temperatures {share['chi2_model']:.1f}, with the measured ones "
-            f"{share['chi2_measured_temperatures']:.1f} ({share['note']})."
-        )
-    lines += ["", "## Temperature residuals (measured - model)", ""]
+            f"{share['chi2_measured_temperatures']:.1f} ({share['note']})."]  # fmt: skip
+
+
+def _residual_lines(d: Diagnosis) -> list[str]:
+    lines = ["", "## Temperature residuals (measured - model)", ""]
     lines += _table(
         d.where["sensors"],
         ["test_id", "sensor", "component", "x_mm", "measured_C", "model_C", "residual_K", "z"],
@@ -255,6 +250,16 @@ def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str)
         ["test_id", "offset_um", "slope_um_per_kN", "curvature"],
         {"offset_um": "{:+.4f}", "slope_um_per_kN": "{:+.4f}", "curvature": "{:+.5f}"},
     )
+    return lines
+
+
+def write_markdown(path: Path, d: Diagnosis, campaign: Campaign, spec_name: str) -> None:
+    """report.md: the verdict and the three answers, the model and sensors, the ranking, the tables."""
+    lines = [f"# Sim-to-real gap: {_code(spec_name)}", "",
+             f"Verdict: **{d.verdict}**" + (f" ({', '.join(d.best)})" if d.best else ""), ""]  # fmt: skip
+    for a in answers(d, campaign):
+        lines += [a, ""]
+    lines += _model_lines(d) + _ranking_lines(d) + _stage_lines(d) + _residual_lines(d)
     lines += ["", "Plots: `residuals_along_axis.png`, `load_displacement.png`, `effect_ranking.png`.", ""]
     path.write_text("\n".join(lines), encoding="utf-8")
 
@@ -271,10 +276,8 @@ def write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
         _write_plots(folder, d, campaign)
 
 
-def _write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
-    import matplotlib.pyplot as plt
-
-    # residuals per sensor along the axis
+def _plot_residuals_along_axis(plt, path: Path, d: Diagnosis, campaign: Campaign) -> None:
+    """Temperature residual of every sensor (nominal model) against its axial position."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     comps = sorted({r["component"] for r in d.where["sensors"]})
     markers = dict(zip(comps, "osD^v<>p"))
@@ -295,10 +298,12 @@ def _write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
     ax.set_title("Temperature residuals per sensor (nominal model)")
     ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
-    fig.savefig(folder / "residuals_along_axis.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
-    # measured vs model vs model with effect
+
+def _plot_load_displacement(plt, path: Path, d: Diagnosis, campaign: Campaign) -> None:
+    """Measured against nominal and best-fit model displacement, one panel per test."""
     tests = campaign.test_ids
     ncol = min(2, len(tests))
     nrow = math.ceil(len(tests) / ncol)
@@ -318,10 +323,12 @@ def _write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
     for ax in list(axs.flat)[len(tests) :]:
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(folder / "load_displacement.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
-    # effect ranking
+
+def _plot_effect_ranking(plt, path: Path, d: Diagnosis) -> None:
+    """Delta BIC of every effect fitted alone, on a signed log scale."""
     fig, ax = plt.subplots(figsize=(7, 4))
     names = [r.effect for r in d.ranking][::-1]
     vals = [r.delta_bic for r in d.ranking][::-1]
@@ -332,8 +339,16 @@ def _write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
     ax.set_title("Effect ranking (each fitted alone)")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(folder / "effect_ranking.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _write_plots(folder: Path, d: Diagnosis, campaign: Campaign) -> None:
+    import matplotlib.pyplot as plt
+
+    _plot_residuals_along_axis(plt, folder / "residuals_along_axis.png", d, campaign)
+    _plot_load_displacement(plt, folder / "load_displacement.png", d, campaign)
+    _plot_effect_ranking(plt, folder / "effect_ranking.png", d)
 
 
 def write_report(folder: str | Path, d: Diagnosis, campaign: Campaign, spec_name: str, plots: bool = True) -> None:
