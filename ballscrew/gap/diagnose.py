@@ -59,8 +59,11 @@ class EffectRow:
     RMS values are of the residuals normalised by the measurement std after the nuisance
     calibration (:meth:`FitProblem.calibrated`); ``heldout_*`` leave one test out (None when not
     computed: fewer than two tests, ``heldout=False``, or an effect ranked below the checked
-    ones); ``*_K`` and ``*_um`` are the same residuals in physical units; ``rms_raw_*`` without
-    the calibration.  ``at_bound`` names the parameters at a bound of their physical range.
+    ones), over the readings the effect can change: every reading for a thermal effect, the
+    displacement readings for a structural one (it leaves the temperatures as they were, and
+    their residuals would dilute its shrink); ``*_K`` and ``*_um`` are the residuals in physical
+    units; ``rms_raw_*`` without the calibration.  ``at_bound`` names the parameters at a bound
+    of their physical range.
     """
 
     effect: str
@@ -289,7 +292,8 @@ def _row(P: FitProblem, F: _Fitter, eid: str, single, chi2_0: float, z0, heldout
     if heldout:
         hb, ha, hi = _heldout(P, F, eid, f, z0, Jn)
         isT, s = hi < nT, P.sig[hi]
-        ho = {"b": _rms(hb), "a": _rms(ha), "Kb": _rms((hb * s)[isT]), "Ka": _rms((ha * s)[isT]),
+        acts = ~isT if fx.get(eid).stage == "structural" else np.ones_like(isT)
+        ho = {"b": _rms(hb[acts]), "a": _rms(ha[acts]), "Kb": _rms((hb * s)[isT]), "Ka": _rms((ha * s)[isT]),
               "ub": _rms((hb * s)[~isT]), "ua": _rms((ha * s)[~isT])}  # fmt: skip
     return EffectRow(
         effect=eid,

@@ -10,6 +10,7 @@ import numpy as np
 
 from ballscrew import jsonio
 
+from . import effects as fx
 from .diagnose import Diagnosis
 from .effects import CATALOGUE
 from .measurements import Campaign
@@ -142,7 +143,8 @@ def _how_far_text(d: Diagnosis) -> str:
     else:
         txt += (
             f" and from {top.heldout_rms_before:.2f} to {top.heldout_rms_after:.2f} on held-out tests (leave one "
-            f"test out; {_f(top.heldout_rms_K_before, '{:.3f}')} -> {_f(top.heldout_rms_K_after, '{:.3f}')} K, "
+            f"test out, {_acts(top.effect)}; "
+            f"{_f(top.heldout_rms_K_before, '{:.3f}')} -> {_f(top.heldout_rms_K_after, '{:.3f}')} K, "
             f"{_f(top.heldout_rms_um_before, '{:.3f}')} -> {_f(top.heldout_rms_um_after, '{:.3f}')} um): the "
             f"held-out gap shrinks by {100 * top.heldout_shrink:.0f} %."
         )
@@ -188,6 +190,11 @@ def _model_lines(d: Diagnosis) -> list[str]:
         "",
     ] + _table(m["sensor_points"], ["sensor", "component", "x_mm", "reads", "y_mm", "z_mm"],
                {"x_mm": "{:.1f}", "y_mm": "{:.1f}", "z_mm": "{:.1f}"}) + [""]  # fmt: skip
+
+
+def _acts(effect_id: str) -> str:
+    """The readings an effect's held-out shrink is measured on (see :class:`EffectRow`)."""
+    return "displacement readings" if fx.get(effect_id).stage == "structural" else "all readings"
 
 
 def _ranking_lines(d: Diagnosis) -> list[str]:
