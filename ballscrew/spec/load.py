@@ -80,13 +80,41 @@ def _fail(field: str, value, allowed: str):
 
 
 def validate(s: Spec) -> Spec:
-    """Cross-field checks: materials exist, parts fit together, sources are defined."""
-    # materials
+    """Cross-field checks: materials exist, parts fit together, sources are defined.
+
+    The sections are checked in this order, and the first defect found is raised."""
+    _check_materials(s)
+    _check_screw(s)
+    _check_balls_in_groove(s)
+    for nut in ("nut1", "nut2"):
+        _check_nut(s, nut)
+    _check_nut_order(s)
+    _check_spacer(s)
+    _check_table(s)
+    _check_bearings(s)
+    _check_operation(s)
+    _check_thermal(s)
+    _check_mesh_and_load_steps(s)
+    _validate_sensors(s)
+    if s.transient is not None:
+        _validate_transient(s)
+    _check_names(s)
+    _check_loads_and_balls(s)
+    _check_sizes(s)
+    return s
+
+
+def _check_materials(s: Spec) -> None:
+    """Every part names a material of ``[materials]``."""
     for part in s.parts:
         obj = s.screw if part == "screw" else getattr(s, part)
         if obj.material not in s.materials:
             _fail(f"{part}.material", obj.material, f"allowed: one of [materials] {sorted(s.materials)}")
 
+
+def _check_screw(s: Spec) -> None:
+    """The root below the outer and pitch diameters, the groove depth, and bearing seats that are
+    thinner than the thread and shorter together than the screw."""
     sc = s.screw
     if not sc.root_diameter_mm < sc.outer_diameter_mm:
         _fail(
@@ -115,7 +143,11 @@ def validate(s: Spec) -> Spec:
                 f"both seats together must be shorter than screw.length_mm = {sc.length_mm}",
             )
 
-    # balls in the groove (ball must bridge the gap, stay above the root, fit in one lead)
+
+def _check_balls_in_groove(s: Spec) -> None:
+    """Balls in the groove: a ball must fit in one lead, stay above the root and bridge the gap
+    into the screw groove."""
+    sc = s.screw
     D = s.balls.diameter_mm
     if D >= sc.lead_mm:
         _fail(
@@ -138,65 +170,85 @@ def validate(s: Spec) -> Spec:
             f"screw.outer_diameter_mm = {sc.outer_diameter_mm})",
         )
 
-    L = sc.length_mm
-    for nut in ("nut1", "nut2"):
-        n = getattr(s, nut)
-        if n.x_start_mm < s.seat_fixed_end_mm or n.x_end_mm > s.seat_floating_start_mm:
+
+def _check_nut(s: Spec, nut: str) -> None:
+    """One nut: on the threaded screw, a bore between the screw's outer diameter and the balls'
+    reach, its flange, a thread that fits the body, and at least three balls."""
+    sc = s.screw
+    n = getattr(s, nut)
+    if n.x_start_mm < s.seat_fixed_end_mm or n.x_end_mm > s.seat_floating_start_mm:
+        _fail(
+            f"{nut}.x_start_mm",
+            n.x_start_mm,
+            f"nut {n.x_start_mm:g}..{n.x_end_mm:g} mm must lie on the threaded screw, "
+            f"{s.seat_fixed_end_mm:g}..{s.seat_floating_start_mm:g} mm (screw.length_mm = {sc.length_mm})",
+        )
+    _check_nut_bore(s, nut)
+    _check_nut_flange(s, nut)
+    a, b = n.body_range_mm
+    thread = n.turns * n.circuits * sc.lead_mm
+    if thread > (b - a) + 1e-9:
+        _fail(
+            f"{nut}.turns",
+            n.turns,
+            f"turns x circuits x lead = {thread:g} mm exceeds the nut body length {b - a:g} mm",
+        )
+    if s.balls_per_nut(nut) < 3:
+        _fail("balls.count_per_nut", s.balls_per_nut(nut), "at least 3 balls per nut are needed")
+
+
+def _check_nut_bore(s: Spec, nut: str) -> None:
+    """The bore clears the screw, the ball reaches the nut groove, the wall has a thickness."""
+    sc = s.screw
+    n = getattr(s, nut)
+    D = s.balls.diameter_mm
+    if not n.bore_diameter_mm > sc.outer_diameter_mm:
+        _fail(
+            f"{nut}.bore_diameter_mm",
+            n.bore_diameter_mm,
+            f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
+        )
+    if not n.bore_diameter_mm < sc.pitch_diameter_mm + D:
+        _fail(
+            f"{nut}.bore_diameter_mm",
+            n.bore_diameter_mm,
+            f"must be smaller than pitch + ball diameter = {sc.pitch_diameter_mm + D:g} (the ball "
+            "must reach the nut groove)",
+        )
+    if not n.outer_diameter_mm > n.bore_diameter_mm:
+        _fail(
+            f"{nut}.outer_diameter_mm",
+            n.outer_diameter_mm,
+            f"must be larger than {nut}.bore_diameter_mm = {n.bore_diameter_mm}",
+        )
+
+
+def _check_nut_flange(s: Spec, nut: str) -> None:
+    """A flange's diameter and length given together, larger than the body, shorter than the nut."""
+    n = getattr(s, nut)
+    if (n.flange_diameter_mm is None) != (n.flange_length_mm is None):
+        _fail(
+            f"{nut}.flange_length_mm",
+            n.flange_length_mm,
+            "give flange_diameter_mm and flange_length_mm together, or neither",
+        )
+    if n.has_flange:
+        if not n.flange_diameter_mm > n.outer_diameter_mm:
             _fail(
-                f"{nut}.x_start_mm",
-                n.x_start_mm,
-                f"nut {n.x_start_mm:g}..{n.x_end_mm:g} mm must lie on the threaded screw, "
-                f"{s.seat_fixed_end_mm:g}..{s.seat_floating_start_mm:g} mm (screw.length_mm = {L})",
+                f"{nut}.flange_diameter_mm",
+                n.flange_diameter_mm,
+                f"must be larger than {nut}.outer_diameter_mm = {n.outer_diameter_mm}",
             )
-        if not n.bore_diameter_mm > sc.outer_diameter_mm:
-            _fail(
-                f"{nut}.bore_diameter_mm",
-                n.bore_diameter_mm,
-                f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
-            )
-        if not n.bore_diameter_mm < sc.pitch_diameter_mm + D:
-            _fail(
-                f"{nut}.bore_diameter_mm",
-                n.bore_diameter_mm,
-                f"must be smaller than pitch + ball diameter = {sc.pitch_diameter_mm + D:g} (the ball "
-                "must reach the nut groove)",
-            )
-        if not n.outer_diameter_mm > n.bore_diameter_mm:
-            _fail(
-                f"{nut}.outer_diameter_mm",
-                n.outer_diameter_mm,
-                f"must be larger than {nut}.bore_diameter_mm = {n.bore_diameter_mm}",
-            )
-        if (n.flange_diameter_mm is None) != (n.flange_length_mm is None):
+        if not n.flange_length_mm < n.length_mm:
             _fail(
                 f"{nut}.flange_length_mm",
                 n.flange_length_mm,
-                "give flange_diameter_mm and flange_length_mm together, or neither",
+                f"must be shorter than {nut}.length_mm = {n.length_mm}",
             )
-        if n.has_flange:
-            if not n.flange_diameter_mm > n.outer_diameter_mm:
-                _fail(
-                    f"{nut}.flange_diameter_mm",
-                    n.flange_diameter_mm,
-                    f"must be larger than {nut}.outer_diameter_mm = {n.outer_diameter_mm}",
-                )
-            if not n.flange_length_mm < n.length_mm:
-                _fail(
-                    f"{nut}.flange_length_mm",
-                    n.flange_length_mm,
-                    f"must be shorter than {nut}.length_mm = {n.length_mm}",
-                )
-        a, b = n.body_range_mm
-        thread = n.turns * n.circuits * sc.lead_mm
-        if thread > (b - a) + 1e-9:
-            _fail(
-                f"{nut}.turns",
-                n.turns,
-                f"turns x circuits x lead = {thread:g} mm exceeds the nut body length {b - a:g} mm",
-            )
-        if s.balls_per_nut(nut) < 3:
-            _fail("balls.count_per_nut", s.balls_per_nut(nut), "at least 3 balls per nut are needed")
 
+
+def _check_nut_order(s: Spec) -> None:
+    """Nut 2 starts at or after nut 1's end."""
     if s.nut1.x_end_mm > s.nut2.x_start_mm + 1e-9:
         _fail(
             "nut2.x_start_mm",
@@ -204,47 +256,58 @@ def validate(s: Spec) -> Spec:
             f"nuts overlapping: nut2 must start at or after nut1's end {s.nut1.x_end_mm:g} mm",
         )
 
+
+def _check_spacer(s: Spec) -> None:
+    """A spacer needs a gap between the nuts, a bore that clears the screw and a wall."""
+    if s.spacer is None:
+        return
+    sc = s.screw
     gap = s.nut2.x_start_mm - s.nut1.x_end_mm
-    if s.spacer is not None:
-        if gap <= 1e-9:
-            _fail(
-                "spacer", "present", f"a spacer needs a gap between the nuts (nut2.x_start_mm - nut1 end = {gap:g} mm)"
-            )
-        if not s.spacer.bore_diameter_mm > sc.outer_diameter_mm:
-            _fail(
-                "spacer.bore_diameter_mm",
-                s.spacer.bore_diameter_mm,
-                f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
-            )
-        if not s.spacer.outer_diameter_mm > s.spacer.bore_diameter_mm:
-            _fail(
-                "spacer.outer_diameter_mm",
-                s.spacer.outer_diameter_mm,
-                f"must be larger than spacer.bore_diameter_mm = {s.spacer.bore_diameter_mm}",
-            )
+    if gap <= 1e-9:
+        _fail("spacer", "present", f"a spacer needs a gap between the nuts (nut2.x_start_mm - nut1 end = {gap:g} mm)")
+    if not s.spacer.bore_diameter_mm > sc.outer_diameter_mm:
+        _fail(
+            "spacer.bore_diameter_mm",
+            s.spacer.bore_diameter_mm,
+            f"must be larger than screw.outer_diameter_mm = {sc.outer_diameter_mm}",
+        )
+    if not s.spacer.outer_diameter_mm > s.spacer.bore_diameter_mm:
+        _fail(
+            "spacer.outer_diameter_mm",
+            s.spacer.outer_diameter_mm,
+            f"must be larger than spacer.bore_diameter_mm = {s.spacer.bore_diameter_mm}",
+        )
 
-    if s.table is not None:
-        t = s.table
-        a, b = s.nut1.body_range_mm
-        if t.x_start_mm < a - 1e-9 or t.x_start_mm + t.length_mm > b + 1e-9:
-            _fail(
-                "table.x_start_mm",
-                t.x_start_mm,
-                f"the table {t.x_start_mm:g}..{t.x_start_mm + t.length_mm:g} mm must lie on nut1's "
-                f"body {a:g}..{b:g} mm",
-            )
-        r = 0.5 * s.nut1.outer_diameter_mm
-        if not t.bottom_z_mm < -r:
-            _fail(
-                "table.bottom_z_mm",
-                t.bottom_z_mm,
-                f"must be below -nut1.outer_diameter_mm/2 = {-r:g} (the table houses nut 1)",
-            )
-        if not t.top_z_mm > r:
-            _fail("table.top_z_mm", t.top_z_mm, f"must be above nut1.outer_diameter_mm/2 = {r:g}")
-        if not t.width_mm > 2 * r:
-            _fail("table.width_mm", t.width_mm, f"must be larger than nut1.outer_diameter_mm = {2 * r:g}")
 
+def _check_table(s: Spec) -> None:
+    """The table lies on nut 1's body and houses it: below, above and wider than nut 1."""
+    if s.table is None:
+        return
+    t = s.table
+    a, b = s.nut1.body_range_mm
+    if t.x_start_mm < a - 1e-9 or t.x_start_mm + t.length_mm > b + 1e-9:
+        _fail(
+            "table.x_start_mm",
+            t.x_start_mm,
+            f"the table {t.x_start_mm:g}..{t.x_start_mm + t.length_mm:g} mm must lie on nut1's body {a:g}..{b:g} mm",
+        )
+    r = 0.5 * s.nut1.outer_diameter_mm
+    if not t.bottom_z_mm < -r:
+        _fail(
+            "table.bottom_z_mm",
+            t.bottom_z_mm,
+            f"must be below -nut1.outer_diameter_mm/2 = {-r:g} (the table houses nut 1)",
+        )
+    if not t.top_z_mm > r:
+        _fail("table.top_z_mm", t.top_z_mm, f"must be above nut1.outer_diameter_mm/2 = {r:g}")
+    if not t.width_mm > 2 * r:
+        _fail("table.width_mm", t.width_mm, f"must be larger than nut1.outer_diameter_mm = {2 * r:g}")
+
+
+def _check_bearings(s: Spec) -> None:
+    """Each bearing housing is larger than its seat and no longer than it (the journal, or the
+    screw beyond the nut without journals)."""
+    sc = s.screw
     seat_d = sc.bearing_seat_diameter_mm or sc.outer_diameter_mm
     for side, seat_len in (
         ("bearing_fixed", sc.bearing_seat_fixed_length_mm),
@@ -264,11 +327,15 @@ def validate(s: Spec) -> Spec:
             if sc.bearing_seat_diameter_mm
             else s.nut1.x_start_mm
             if side == "bearing_fixed"
-            else L - s.nut2.x_end_mm
+            else sc.length_mm - s.nut2.x_end_mm
         )
         if h.length_mm > limit + 1e-9:
             _fail(f"{side}.length_mm", h.length_mm, f"must not exceed the bearing seat length {limit:g} mm")
 
+
+def _check_operation(s: Spec) -> None:
+    """A friction torque curve of increasing speeds, a friction model when the screw turns
+    (eqs. 3.5, 3.6), and a table for the heat pad."""
     op = s.operation
     if op.friction_torque is not None:
         ft = op.friction_torque
@@ -289,6 +356,9 @@ def validate(s: Spec) -> Spec:
     if op.heat_pad_W > 0 and s.table is None:
         _fail("operation.heat_pad_W", op.heat_pad_W, "a heat pad needs a [table]")
 
+
+def _check_thermal(s: Spec) -> None:
+    """A fixed film coefficient of a surface group is a positive finite h."""
     for role in ("screw", "nuts", "other"):
         v = getattr(s.thermal.convection, role)
         if isinstance(v, float) and not (v > 0 and math.isfinite(v)):
@@ -298,18 +368,13 @@ def validate(s: Spec) -> Spec:
                 "a fixed h must be a positive number in W/(m2 K), or a correlation name",
             )
 
+
+def _check_mesh_and_load_steps(s: Spec) -> None:
+    """The nut mesh no coarser than the global one; at least one load step."""
     if s.mesh.nut_size_mm > s.mesh.size_mm:
         _fail("mesh.nut_size_mm", s.mesh.nut_size_mm, f"must not exceed mesh.size_mm = {s.mesh.size_mm}")
     if len(s.loads.force_N) < 1:
         _fail("loads.force_N", s.loads.force_N, "give at least one load step")
-
-    _validate_sensors(s)
-    if s.transient is not None:
-        _validate_transient(s)
-    _check_names(s)
-    _check_loads_and_balls(s)
-    _check_sizes(s)
-    return s
 
 
 def _validate_sensors(s: Spec) -> None:
