@@ -161,162 +161,236 @@ def part_network(
         with h as callables h(T_mean_C) (free convection) for :func:`beam.network1d.solve_network`
         or :func:`beam.network1d.linear_operator`, and the places of the named heat sources.
     """
-    for name, v in (
-        ("nut_screw_conductance_factor", nut_screw_conductance_factor),
-        ("nut_table_conductance_factor", nut_table_conductance_factor),
-        ("convection_factor", convection_factor),
-    ):
+    _check_factors(
+        nut_screw_conductance_factor=nut_screw_conductance_factor,
+        nut_table_conductance_factor=nut_table_conductance_factor,
+        convection_factor=convection_factor,
+    )
+    grid = _checked_grid(grid_m)
+    rng = {p: 1e-3 * np.asarray(spec.part_range_mm(p)) for p in spec.parts}
+    bars, D_out = _bars(spec, grid, rng)
+    faces = []
+    for p in spec.parts:
+        faces += _part_faces(spec, p, bars, D_out, rng, convection_factor)
+    links = _nut_screw_links(spec, bars, rng, nut_screw_conductance_factor)
+    if spec.table is not None:
+        links += _table_links(spec, bars, rng, nut_table_conductance_factor)
+    links += _spacer_links(spec, rng)
+    links += _bearing_links(spec, bars, rng)
+    return PartNetwork(bars, tuple(faces), tuple(links), _source_places(spec, bars, rng))
+
+
+def _check_factors(**factors) -> None:
+    """The operator factors are finite and >= 0."""
+    for name, v in factors.items():
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
             raise BeamInputError(f"{name}: got {v!r}; allowed: a finite number >= 0")
-    th = spec.thermal
+
+
+def _checked_grid(grid_m) -> np.ndarray:
+    """The stations as a float array: one-dimensional, at least two, strictly ascending."""
     grid = np.asarray(grid_m, dtype=float)
     if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
         raise BeamInputError(f"grid_m: got shape {grid.shape}; allowed: at least two ascending stations [m]")
-    parts = [p for p in spec.parts]
-    bars, faces, links = {}, [], []
-    rng = {p: 1e-3 * np.asarray(spec.part_range_mm(p)) for p in parts}
-    D_out = {}
-    for p in parts:
+    return grid
+
+
+def _bars(spec, grid, rng) -> tuple[dict, dict]:
+    """(part -> Bar, part -> outer diameter per element [m]): each part on the stations within its
+    range, with its section, conductivity and rho c (conduction along x, eq. 4.4)."""
+    bars, D_out = {}, {}
+    for p in spec.parts:
         a, b = rng[p]
         x = grid[(grid >= a - 1e-9) & (grid <= b + 1e-9)]
         A, D = _section_m(spec, p, x)
         mat = spec.material_of(p)
         bars[p] = Bar(p, x, A, mat.thermal_conductivity_W_per_mK, mat.density_kg_per_m3 * mat.specific_heat_J_per_kgK)
         D_out[p] = D
-    k = {p: bars[p].k_W_per_mK for p in parts}
+    return bars, D_out
 
-    def h_of(group, diameter_m):
-        return lambda Tm: convection_factor * float(conv.h_for_role(spec, group, diameter_m, np.array([Tm]))[0])
 
-    def eps(p):
-        return spec.material_of(p).emissivity if th.radiation else 0.0
+def _covered(bar: Bar, rng, others) -> np.ndarray:
+    """Elements of ``bar`` whose midpoints lie strictly inside the range of one of ``others``."""
+    x = bar.x_m
+    mids = 0.5 * (x[1:] + x[:-1])
+    m = np.zeros(len(x) - 1, dtype=bool)
+    for o in others:
+        if o in rng:
+            m |= (mids > rng[o][0]) & (mids < rng[o][1])
+    return m
 
-    def mids(p):
-        x = bars[p].x_m
-        return 0.5 * (x[1:] + x[:-1])
 
-    def covered(p, others):
-        m = np.zeros(len(bars[p].x_m) - 1, dtype=bool)
-        for o in others:
-            if o in rng:
-                m |= (mids(p) > rng[o][0]) & (mids(p) < rng[o][1])
-        return m
+def _lateral_perimeter_m(spec, p, bars, D_out, rng) -> np.ndarray:
+    """Exposed perimeter per element of part ``p`` [m]: zero where another part covers it (the
+    nuts and bearings on the screw, the table on nut 1)."""
+    x = bars[p].x_m
+    if p == "screw":
+        cover = _covered(bars[p], rng, ["nut1", "nut2", "bearing_fixed", "bearing_floating"])
+        return np.where(cover, 0.0, math.pi * D_out[p])
+    if p in NUTS:
+        cover = _covered(bars[p], rng, ["table"]) if p == "nut1" else np.zeros(len(x) - 1, dtype=bool)
+        return np.where(cover, 0.0, math.pi * D_out[p])
+    if p == "table":
+        t = spec.table
+        return np.full(len(x) - 1, 2e-3 * (t.width_mm + t.top_z_mm - t.bottom_z_mm))
+    if p == "spacer":
+        # the spacer's bore faces the air gap around the screw as well
+        return math.pi * (D_out[p] + 1e-3 * spec.spacer.bore_diameter_mm)
+    return math.pi * D_out[p]
 
-    # ---------------------------------------------------------------- convecting faces
-    for p in parts:
-        x = bars[p].x_m
-        group, dchar = conv.surface_group(spec, p)
-        h = h_of(group, dchar)
-        if p == "screw":
-            cover = covered(p, ["nut1", "nut2", "bearing_fixed", "bearing_floating"])
-            perim = np.where(cover, 0.0, math.pi * D_out[p])
-        elif p in NUTS:
-            cover = covered(p, ["table"]) if p == "nut1" else np.zeros(len(x) - 1, dtype=bool)
-            perim = np.where(cover, 0.0, math.pi * D_out[p])
-        elif p == "table":
-            t = spec.table
-            perim = np.full(len(x) - 1, 2e-3 * (t.width_mm + t.top_z_mm - t.bottom_z_mm))
-        elif p == "spacer":
-            # the spacer's bore faces the air gap around the screw as well
-            perim = math.pi * (D_out[p] + 1e-3 * spec.spacer.bore_diameter_mm)
-        else:
-            perim = math.pi * D_out[p]
-        faces.append(Face(f"{p}_air", p, "lateral", h, perimeter_m=perim, emissivity=eps(p)))
-        # end faces and section steps, exposed unless bonded to a neighbour
-        A = bars[p].area_m2
-        abut = set()
-        if p == "nut1":
-            abut.add(len(x) - 1)  # against the spacer, or nut 2 when they abut
-        elif p == "nut2":
-            abut.add(0)
-        elif p == "spacer":
-            abut |= {0, len(x) - 1}
-        ends = {0: A[0], len(x) - 1: A[-1]}
-        if p == "table":
-            # the nut 1 flange covers part of the table's end face where they touch
-            n1 = spec.nut1
-            if n1.has_flange:
-                ring = _annulus(1e-3 * n1.outer_diameter_mm, 1e-3 * n1.flange_diameter_mm)
-                fl = (
-                    n1.x_start_mm + n1.flange_length_mm
-                    if n1.flange_at == "start"
-                    else n1.x_end_mm - n1.flange_length_mm
-                )
-                for node in (0, len(x) - 1):
-                    if abs(x[node] - 1e-3 * fl) < 1e-9:
-                        ends[node] = max(ends[node] - ring, 0.0)
-        for node, area in ends.items():
-            if node not in abut:
-                faces.append(Face(f"{p}_air", p, "point", h, node=node, area_m2=float(area), emissivity=eps(p)))
-        steps = np.flatnonzero(np.abs(np.diff(A)) > 1e-12)
-        if p == "nut1" and spec.table is not None:
-            # the flange's back face rests against the table's end face (bonded there)
-            steps = [
-                e for e in steps if abs(x[e + 1] - rng["table"][0]) > 1e-9 and abs(x[e + 1] - rng["table"][1]) > 1e-9
-            ]
-        for e in steps:
-            faces.append(
-                Face(f"{p}_air", p, "point", h, node=int(e + 1), area_m2=float(abs(A[e + 1] - A[e])), emissivity=eps(p))
-            )
 
-    # ---------------------------------------------------------------- thermal connections
-    R_screw_core = 1.0 / (8.0 * math.pi * k["screw"])
+def _flange_back_x_mm(nut) -> float:
+    """Position of the back face of the nut's flange (where the table's end face rests) [mm]."""
+    return nut.x_start_mm + nut.flange_length_mm if nut.flange_at == "start" else nut.x_end_mm - nut.flange_length_mm
+
+
+def _exposed_end_areas_m2(spec, p, bar: Bar) -> dict:
+    """node -> area of the part's end faces exposed to the air [m2]: the ends bonded to a
+    neighbour (nut to spacer or nut to nut) left out, the table's end less the nut 1 flange's ring
+    where they touch."""
+    x, A = bar.x_m, bar.area_m2
+    abut = set()
+    if p == "nut1":
+        abut.add(len(x) - 1)  # against the spacer, or nut 2 when they abut
+    elif p == "nut2":
+        abut.add(0)
+    elif p == "spacer":
+        abut |= {0, len(x) - 1}
+    ends = {0: A[0], len(x) - 1: A[-1]}
+    if p == "table":
+        # the nut 1 flange covers part of the table's end face where they touch
+        n1 = spec.nut1
+        if n1.has_flange:
+            ring = _annulus(1e-3 * n1.outer_diameter_mm, 1e-3 * n1.flange_diameter_mm)
+            fl = _flange_back_x_mm(n1)
+            for node in (0, len(x) - 1):
+                if abs(x[node] - 1e-3 * fl) < 1e-9:
+                    ends[node] = max(ends[node] - ring, 0.0)
+    return {node: area for node, area in ends.items() if node not in abut}
+
+
+def _exposed_steps(spec, p, bar: Bar, rng) -> list:
+    """Elements after which the part's section steps (shoulders, flange faces), but nut 1's
+    flange face bonded to the table's end face."""
+    x, A = bar.x_m, bar.area_m2
+    steps = np.flatnonzero(np.abs(np.diff(A)) > 1e-12)
+    if p == "nut1" and spec.table is not None:
+        # the flange's back face rests against the table's end face (bonded there)
+        steps = [e for e in steps if abs(x[e + 1] - rng["table"][0]) > 1e-9 and abs(x[e + 1] - rng["table"][1]) > 1e-9]
+    return steps
+
+
+def _part_faces(spec, p, bars, D_out, rng, convection_factor) -> list:
+    """The convecting faces of part ``p`` (eqs. 4.15, 4.16): its lateral surface, then its exposed
+    end faces and section steps, with the h of its surface group and its emissivity."""
+    group, dchar = conv.surface_group(spec, p)
+
+    def h(Tm):
+        return convection_factor * float(conv.h_for_role(spec, group, dchar, np.array([Tm]))[0])
+
+    eps = spec.material_of(p).emissivity if spec.thermal.radiation else 0.0
+    bar = bars[p]
+    perim = _lateral_perimeter_m(spec, p, bars, D_out, rng)
+    faces = [Face(f"{p}_air", p, "lateral", h, perimeter_m=perim, emissivity=eps)]
+    for node, area in _exposed_end_areas_m2(spec, p, bar).items():
+        faces.append(Face(f"{p}_air", p, "point", h, node=node, area_m2=float(area), emissivity=eps))
+    A = bar.area_m2
+    for e in _exposed_steps(spec, p, bar, rng):
+        faces.append(
+            Face(f"{p}_air", p, "point", h, node=int(e + 1), area_m2=float(abs(A[e + 1] - A[e])), emissivity=eps)
+        )
+    return faces
+
+
+def _screw_core_R(bars) -> float:
+    """Radial resistance from the screw's surface to its mean temperature per unit length,
+    1/(8 pi k) for a solid cylinder (parabolic profile) [m K / W]."""
+    return 1.0 / (8.0 * math.pi * bars["screw"].k_W_per_mK)
+
+
+def _nut_screw_links(spec, bars, rng, factor) -> list:
+    """Each nut's bore to the screw over the nut's length: the contact conductance h_c per unit
+    bore area in series with the radial conduction to both parts' mean temperatures."""
+    th = spec.thermal
+    links = []
     for n in NUTS:
         nut = getattr(spec, n)
         r_b, r_o = 0.5e-3 * nut.bore_diameter_mm, 0.5e-3 * nut.outer_diameter_mm
-        h_c = th.nut_screw_conductance_W_per_m2K * nut_screw_conductance_factor
-        R = R_screw_core + _shell_R(r_b, _r_mean(r_b, r_o), k[n])
+        h_c = th.nut_screw_conductance_W_per_m2K * factor
+        R = _screw_core_R(bars) + _shell_R(r_b, _r_mean(r_b, r_o), bars[n].k_W_per_mK)
         R = R + (1.0 / (h_c * 2.0 * math.pi * r_b) if h_c > 0 else math.inf)
         if math.isfinite(R):
             links.append(Link(n, "screw", rng[n][0], rng[n][1], G_per_m=1.0 / R))
-    if spec.table is not None:
-        nut = spec.nut1
-        r_b, r_o = 0.5e-3 * nut.bore_diameter_mm, 0.5e-3 * nut.outer_diameter_mm
-        r_eq = math.sqrt(bars["table"].area_m2[0] / math.pi + r_o**2)
-        R = _shell_R(_r_mean(r_b, r_o), r_o, k["nut1"]) + _shell_R(r_o, _r_mean(r_o, r_eq), k["table"])
-        h_nt = None
-        if th.nut_table_conductance_W_per_m2K is not None:
-            h_nt = th.nut_table_conductance_W_per_m2K * nut_table_conductance_factor
-            R += 1.0 / (h_nt * 2.0 * math.pi * r_o)
-        links.append(Link("table", "nut1", rng["table"][0], rng["table"][1], G_per_m=1.0 / R))
-        if nut.has_flange:
-            # the flange's back face bonded to the table's end face: axial conduction through half
-            # the flange over the contact ring (an approximation of this module)
-            x_fl = 1e-3 * (
-                nut.x_start_mm + nut.flange_length_mm
-                if nut.flange_at == "start"
-                else nut.x_end_mm - nut.flange_length_mm
+    return links
+
+
+def _table_links(spec, bars, rng, factor) -> list:
+    """Nut 1 to the table over the table's length (radial conduction through both, the contact
+    conductance if given), and the flange's back face bonded to the table's end face."""
+    th = spec.thermal
+    k_nut, k_table = bars["nut1"].k_W_per_mK, bars["table"].k_W_per_mK
+    nut = spec.nut1
+    r_b, r_o = 0.5e-3 * nut.bore_diameter_mm, 0.5e-3 * nut.outer_diameter_mm
+    r_eq = math.sqrt(bars["table"].area_m2[0] / math.pi + r_o**2)
+    R = _shell_R(_r_mean(r_b, r_o), r_o, k_nut) + _shell_R(r_o, _r_mean(r_o, r_eq), k_table)
+    h_nt = None
+    if th.nut_table_conductance_W_per_m2K is not None:
+        h_nt = th.nut_table_conductance_W_per_m2K * factor
+        R += 1.0 / (h_nt * 2.0 * math.pi * r_o)
+    links = [Link("table", "nut1", rng["table"][0], rng["table"][1], G_per_m=1.0 / R)]
+    if nut.has_flange:
+        # the flange's back face bonded to the table's end face: axial conduction through half
+        # the flange over the contact ring (an approximation of this module)
+        x_fl = 1e-3 * _flange_back_x_mm(nut)
+        if min(abs(x_fl - rng["table"][0]), abs(x_fl - rng["table"][1])) < 1e-9:
+            ring = _annulus(1e-3 * nut.outer_diameter_mm, 1e-3 * nut.flange_diameter_mm)
+            R_ax = 0.5e-3 * nut.flange_length_mm / (k_nut * ring)
+            if h_nt is not None:
+                R_ax += 1.0 / (h_nt * ring)
+            links.append(Link("table", "nut1", x_fl, G_point=1.0 / R_ax))
+    return links
+
+
+def _spacer_links(spec, rng) -> list:
+    """The spacer's ends to the nuts' ends, bonded or through a contact conductance over the
+    overlapping ring; without a spacer the abutting nuts bonded."""
+    th = spec.thermal
+    if spec.spacer is None:
+        return [Link("nut1", "nut2", rng["nut1"][1], bonded=True)]
+    links = []
+    for n, x0 in (("nut1", rng["spacer"][0]), ("nut2", rng["spacer"][1])):
+        if th.spacer_nut_conductance_W_per_m2K is None:
+            links.append(Link(n, "spacer", x0, bonded=True))
+        else:
+            nut = getattr(spec, n)
+            area = _annulus(
+                1e-3 * max(nut.bore_diameter_mm, spec.spacer.bore_diameter_mm),
+                1e-3 * min(nut.outer_diameter_mm, spec.spacer.outer_diameter_mm),
             )
-            if min(abs(x_fl - rng["table"][0]), abs(x_fl - rng["table"][1])) < 1e-9:
-                ring = _annulus(1e-3 * nut.outer_diameter_mm, 1e-3 * nut.flange_diameter_mm)
-                R_ax = 0.5e-3 * nut.flange_length_mm / (k["nut1"] * ring)
-                if h_nt is not None:
-                    R_ax += 1.0 / (h_nt * ring)
-                links.append(Link("table", "nut1", x_fl, G_point=1.0 / R_ax))
-    if spec.spacer is not None:
-        pairs = (("nut1", rng["spacer"][0]), ("nut2", rng["spacer"][1]))
-        for n, x0 in pairs:
-            if th.spacer_nut_conductance_W_per_m2K is None:
-                links.append(Link(n, "spacer", x0, bonded=True))
-            else:
-                nut = getattr(spec, n)
-                area = _annulus(
-                    1e-3 * max(nut.bore_diameter_mm, spec.spacer.bore_diameter_mm),
-                    1e-3 * min(nut.outer_diameter_mm, spec.spacer.outer_diameter_mm),
-                )
-                links.append(Link(n, "spacer", x0, G_point=th.spacer_nut_conductance_W_per_m2K * area))
-    else:
-        links.append(Link("nut1", "nut2", rng["nut1"][1], bonded=True))
+            links.append(Link(n, "spacer", x0, G_point=th.spacer_nut_conductance_W_per_m2K * area))
+    return links
+
+
+def _bearing_links(spec, bars, rng) -> list:
+    """Each bearing housing to its seat on the screw: radial conduction to both means, the
+    contact conductance if given."""
+    th = spec.thermal
     d_seat = 1e-3 * (spec.screw.bearing_seat_diameter_mm or spec.screw.outer_diameter_mm)
+    links = []
     for bname in ("bearing_fixed", "bearing_floating"):
         if bname in bars:
             r_i, r_o = 0.5 * d_seat, 0.5e-3 * getattr(spec, bname).outer_diameter_mm
-            R = R_screw_core + _shell_R(r_i, _r_mean(r_i, r_o), k[bname])
+            R = _screw_core_R(bars) + _shell_R(r_i, _r_mean(r_i, r_o), bars[bname].k_W_per_mK)
             if th.bearing_screw_conductance_W_per_m2K is not None:
                 R += 1.0 / (th.bearing_screw_conductance_W_per_m2K * 2.0 * math.pi * r_i)
             links.append(Link(bname, "screw", rng[bname][0], rng[bname][1], G_per_m=1.0 / R))
+    return links
 
-    # ---------------------------------------------------------------- places of the named sources
+
+def _source_places(spec, bars, rng) -> dict:
+    """name -> (bar, x0_m, x1_m) of the named heat sources (docs/physics.md, heat sources): the
+    nuts' raceways, the screw's working band (eq. 3.4), the heat pad and the support's heat on the
+    table (nut 1 without one), the bearings in their housings or on the screw's seats."""
     places = {f"{n}_raceway": (n, rng[n][0], rng[n][1]) for n in NUTS}
     band = 1e-3 * np.asarray(spec.working_band_mm)
     places["screw_band"] = ("screw", band[0], band[1])
@@ -340,7 +414,7 @@ def part_network(
             if b - a <= 0:
                 a, b = (xs[0], xs[1]) if bname == "bearing_fixed" else (xs[-2], xs[-1])
             places[bname] = ("screw", a, b)
-    return PartNetwork(bars, tuple(faces), tuple(links), places)
+    return places
 
 
 def _line_sources(spec, net: PartNetwork, powers: dict, nut_share) -> list:
