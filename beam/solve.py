@@ -19,6 +19,7 @@ numbers.
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -170,66 +171,107 @@ def solve(
     -------
     BeamResult
     """
+    lay, system, dT = _system_and_rise(spec, temperatures, layout, contact)
+    radial_factor = _radial_factor(spec, radial_factor)
+    base = dict(bodies=spec.beam.bodies, thermal=dT is not None, n_balls={n: len(lay.ball_x_m[n]) for n in NUTS})
+
+    ref = _reference_state(system, spec, spec.beam.tolerance_N, spec.beam.max_newton_iterations)
+    if not ref.converged:
+        msg = f"reference state: {ref.message}"
+        return BeamResult(False, msg, "reference state", ref.residual, reference_iterations=ref.iterations, **base)
+    q_ref, lam = ref.x[:-1], float(ref.x[-1])
+    before = system.axial_preload_N(system.ball_state(q_ref, lam))
+    f_th, g_th = _thermal_loads(system, dT, radial_factor)
+    q, out, thermal_iters, failed = _apply_thermal_load(spec, system, q_ref, lam, f_th, g_th, dT is not None)
+    done = dict(reference_iterations=ref.iterations, thermal_iterations=tuple(thermal_iters), misfit_um=lam * 1e6)
+    if failed is not None:
+        step = f"thermal load at {failed:.4g} of full"
+        return BeamResult(False, f"thermal load: {out.message}", step, out.residual, **done, **base)
+    after = system.axial_preload_N(system.ball_state(q, lam, g_th))
+    preload = {n: {"before": before[n], "after": after[n]} for n in NUTS}
+
+    steps = _load_steps(spec, lay, system, q_ref, q, lam, f_th, g_th, dT, fixture_dT_K)
+    if steps.failed is not None:
+        return _failed_step_result(steps, done, base)
+    residual = float(steps.out.residual) if len(steps.forces) else float(ref.residual)
+    res = _converged_result(lay, system, steps, residual, preload, {**done, **base})
+    log.info(
+        "beam solve: %d balls, %d Newton iterations, preload %s",
+        system.n_balls,
+        res.total_iterations,
+        {n: round(preload[n]["after"], 3) for n in NUTS},
+    )
+    return res
+
+
+def _failed_step_result(steps: "_LoadSteps", done: dict, base: dict) -> BeamResult:
+    """The failed load step's message and residual, with the iterations of the steps before it."""
+    k, F = steps.failed
+    return BeamResult(
+        False,
+        f"load step {k} ({F:g} N): {steps.out.message}",
+        f"load step {k} ({F:g} N)",
+        steps.out.residual,
+        iterations=tuple(steps.rec["iters"]),
+        **done,
+        **base,
+    )
+
+
+def _system_and_rise(spec, temperatures, layout, contact):
+    """(layout, assembled system, nodal temperature rise or None), the defaults of :func:`solve`
+    filled in."""
     lay = layout if layout is not None else make_layout(spec)
     contact = contact if contact is not None else hertz.ball_contact(spec)
     system = build_system(spec, lay, contact)
     dT = temperature_rise_K(spec, lay, system, temperatures)
+    if dT is not None and system.rigid:
+        log.info("bodies = 'rigid': the temperature field strains nothing and leaves the preload unchanged")
+    return lay, system, dT
+
+
+def _radial_factor(spec, radial_factor: float | None) -> float:
+    """The scale of the radial thermal growth: as given, else 1 with ``spec.beam.radial_thermal_growth``."""
     if radial_factor is None:
         radial_factor = 1.0 if spec.beam.radial_thermal_growth else 0.0
     if not np.isfinite(radial_factor):
         raise BeamInputError(f"radial_factor: got {radial_factor!r}; allowed: a finite number")
-    if dT is not None and system.rigid:
-        log.info("bodies = 'rigid': the temperature field strains nothing and leaves the preload unchanged")
-    tol, maxit = spec.beam.tolerance_N, spec.beam.max_newton_iterations
-    bodies = spec.beam.bodies
-    base = dict(bodies=bodies, thermal=dT is not None, n_balls={n: len(lay.ball_x_m[n]) for n in NUTS})
+    return radial_factor
 
-    ref = _reference_state(system, spec, tol, maxit)
-    if not ref.converged:
-        return BeamResult(
-            False,
-            f"reference state: {ref.message}",
-            "reference state",
-            ref.residual,
-            reference_iterations=ref.iterations,
-            **base,
-        )
-    q_ref, lam = ref.x[:-1], float(ref.x[-1])
-    before = system.axial_preload_N(system.ball_state(q_ref, lam))
 
+def _thermal_loads(system: BeamSystem, dT, radial_factor: float):
+    """(f_th, g_th): the reduced thermal equivalent forces F = alpha A E dT (eq. 4.18; zeros when
+    isothermal) and the scaled radial growth of the grooves (None when isothermal or not asked)."""
     zero = np.zeros(system.n)
     f_th = system.thermal_load(dT) if dT is not None else zero
     g_th = radial_factor * system.growth_m(dT) if dT is not None and radial_factor != 0.0 else None
-    q = q_ref
-    thermal_iters: list[int] = []
-    if dT is not None:
-        q, out, thermal_iters, failed = _march(
-            system,
-            q,
-            lam,
-            zero,
-            f_th,
-            spec.beam.thermal_increments,
-            tol,
-            maxit,
-            None if g_th is None else (0.0 * g_th, g_th),
-        )
-        if failed is not None:
-            return BeamResult(
-                False,
-                f"thermal load: {out.message}",
-                f"thermal load at {failed:.4g} of full",
-                out.residual,
-                reference_iterations=ref.iterations,
-                thermal_iterations=tuple(thermal_iters),
-                misfit_um=lam * 1e6,
-                **base,
-            )
-    after = system.axial_preload_N(system.ball_state(q, lam, g_th))
-    preload = {n: {"before": before[n], "after": after[n]} for n in NUTS}
+    return f_th, g_th
 
-    e_load = system.unit_load("nut1", lay.load_x_m)
-    u_ref = system.expand(q_ref)
+
+def _apply_thermal_load(spec, system: BeamSystem, q_ref, lam, f_th, g_th, thermal: bool):
+    """The thermal load from the reference state in ``spec.beam.thermal_increments`` increments
+    (the growth marched along with the forces); (q, last Newton outcome, iterations per
+    increment, failed fraction or None).  Isothermal: the reference state, nothing solved."""
+    if not thermal:
+        return q_ref, None, [], None
+    zero = np.zeros(system.n)
+    return _march(
+        system,
+        q_ref,
+        lam,
+        zero,
+        f_th,
+        spec.beam.thermal_increments,
+        spec.beam.tolerance_N,
+        spec.beam.max_newton_iterations,
+        None if g_th is None else (0.0 * g_th, g_th),
+    )
+
+
+def _sensor_reading(lay: BeamLayout, system: BeamSystem):
+    """reading(u_nodes, x_screw, x_nut): nut 1's displacement at x_nut minus the screw's at
+    x_screw, interpolated on the nodes (the two-point sensor of :mod:`beam.sensor`; default
+    points the layout's sensor points)."""
     x_n1 = lay.nodes_x_m["nut1"]
     x_sc = lay.nodes_x_m["screw"]
     o1, os_ = system.offsets["nut1"], system.offsets["screw"]
@@ -239,50 +281,46 @@ def solve(
         us = np.interp(x_screw, x_sc, u_nodes[os_ : os_ + len(x_sc)])
         return un - us
 
+    return sensor
+
+
+@dataclass
+class _LoadSteps:
+    """The external load steps: forces [N], per-step records (``iters``, ``disp``, ``centre``,
+    ``tan``, ``Q``, ``Qax``, ``u``, ``spacer``, ``ef``, ``split``), the sensor's constant part
+    [um], the last Newton outcome, and (step, force) of a failed step."""
+
+    forces: np.ndarray
+    rec: dict
+    zero_um: float
+    out: object = None
+    failed: tuple | None = None
+
+
+def _load_steps(spec, lay, system: BeamSystem, q_ref, q, lam, f_th, g_th, dT, fixture_dT_K) -> _LoadSteps:
+    """Each of ``spec.loads.force_N`` on nut 1 in turn, from the previous state (one increment,
+    halved on failure), recording the reading, stiffness, ball loads and forces of each."""
+    tol, maxit = spec.beam.tolerance_N, spec.beam.max_newton_iterations
+    e_load = system.unit_load("nut1", lay.load_x_m)
+    sensor = _sensor_reading(lay, system)
+    u_ref = system.expand(q_ref)
     d_ref = sensor(u_ref)
     x_c = 1e-3 * ball_zone_centre_mm(spec)
     d_ref_centre = sensor(u_ref, x_c, x_c)
     zero_um = spec.sensors.displacement.offset_um + fixture_growth_um(spec, fixture_dT_K)
-    forces = np.asarray(spec.loads.force_N, dtype=float)
-    F_prev = 0.0
-    rec = {
-        "iters": [],
-        "disp": [],
-        "centre": [],
-        "tan": [],
-        "Q": [],
-        "Qax": [],
-        "u": [],
-        "spacer": [],
-        "ef": [],
-        "split": [],
-    }
+    keys = ("iters", "disp", "centre", "tan", "Q", "Qax", "u", "spacer", "ef", "split")
+    steps = _LoadSteps(np.asarray(spec.loads.force_N, dtype=float), {k: [] for k in keys}, zero_um)
+    rec = steps.rec
     load_node = system.node_index("nut1", lay.load_x_m)
-    sp_elems = system.elem_component == "spacer"
-    for k, F in enumerate(forces):
-        q, out, iters, failed = _march(
-            system,
-            q,
-            lam,
-            F_prev * e_load + f_th,
-            F * e_load + f_th,
-            1,
-            tol,
-            maxit,
-            None if g_th is None else (g_th, g_th),
+    F_prev = 0.0
+    for k, F in enumerate(steps.forces):
+        g = None if g_th is None else (g_th, g_th)
+        q, steps.out, iters, failed = _march(
+            system, q, lam, F_prev * e_load + f_th, F * e_load + f_th, 1, tol, maxit, g
         )
         if failed is not None:
-            return BeamResult(
-                False,
-                f"load step {k} ({F:g} N): {out.message}",
-                f"load step {k} ({F:g} N)",
-                out.residual,
-                reference_iterations=ref.iterations,
-                thermal_iterations=tuple(thermal_iters),
-                iterations=tuple(rec["iters"]),
-                misfit_um=lam * 1e6,
-                **base,
-            )
+            steps.failed = (k, F)
+            return steps
         F_prev = F
         st = system.ball_state(q, lam, g_th)
         u = system.expand(q)
@@ -294,35 +332,52 @@ def solve(
         rec["Q"].append(st.Q_N)
         rec["Qax"].append(st.axial * st.Q_N)
         rec["u"].append(u - u_ref)
-        ef = system.element_force_N(u, dT)
-        rec["spacer"].append(float(-ef[sp_elems].mean()) if sp_elems.any() and not system.rigid else float("nan"))
-        rec["ef"].append(ef if not system.rigid else np.zeros_like(ef))
-        split = energy_split_m_per_N(system, st.weight, v)
-        split["total"] = float(v[load_node])  # e^T K_t^-1 e, the parts' sum by Clapeyron
-        rec["split"].append(split)
+        _record_forces(rec, system, st, u, v, dT, load_node)
+    return steps
 
-    disp = np.asarray(rec["disp"])
+
+def _record_forces(rec: dict, system: BeamSystem, st, u, v, dT, load_node: int) -> None:
+    """The step's bar forces (the spacer's compression, every element's) and the tangent
+    compliance at the load point split by energy into the parts (:mod:`beam.compliance`)."""
+    sp_elems = system.elem_component == "spacer"
+    ef = system.element_force_N(u, dT)
+    rec["spacer"].append(float(-ef[sp_elems].mean()) if sp_elems.any() and not system.rigid else float("nan"))
+    rec["ef"].append(ef if not system.rigid else np.zeros_like(ef))
+    split = energy_split_m_per_N(system, st.weight, v)
+    split["total"] = float(v[load_node])  # e^T K_t^-1 e, the parts' sum by Clapeyron
+    rec["split"].append(split)
+
+
+def _secant_N_per_m(forces: np.ndarray, disp: np.ndarray) -> np.ndarray:
+    """(F - F_0) / (delta - delta_0) against the first step, NaN at the first step [N/m]."""
     secant = np.full(len(forces), np.nan)
     if len(forces) > 1:
         with np.errstate(divide="ignore", invalid="ignore"):
             secant[1:] = (forces[1:] - forces[0]) / (disp[1:] - disp[0])
+    return secant
+
+
+def _converged_result(lay, system: BeamSystem, steps: _LoadSteps, residual, preload, done) -> BeamResult:
+    """The per-step records as a converged :class:`BeamResult` in the result's units (um, N/um,
+    um/kN); ``done`` holds the iterations of the reference state and the thermal increments, the
+    misfit and the model's description."""
+    rec, forces, zero_um = steps.rec, steps.forces, steps.zero_um
+    disp = np.asarray(rec["disp"])
     Qs = np.asarray(rec["Q"]).reshape(len(forces), system.n_balls)
     Qa = np.asarray(rec["Qax"]).reshape(len(forces), system.n_balls)
     U = np.asarray(rec["u"]).reshape(len(forces), len(system.dof))
     comps = lay.components
-    res = BeamResult(
+    return BeamResult(
         True,
         "converged",
         None,
-        float(out.residual) if len(forces) else float(ref.residual),
+        residual,
         iterations=tuple(rec["iters"]),
-        reference_iterations=ref.iterations,
-        thermal_iterations=tuple(thermal_iters),
         force_N=forces,
         displacement_um=disp * 1e6 + zero_um,
         displacement_ball_centre_um=np.asarray(rec["centre"]) * 1e6,
         sensor={"nut_x_mm": lay.sensor_x_m * 1e3, "screw_x_mm": lay.sensor_screw_x_m * 1e3, "zero_um": zero_um},
-        secant_N_per_um=secant * 1e-6,
+        secant_N_per_um=_secant_N_per_m(forces, disp) * 1e-6,
         tangent_N_per_um=np.asarray(rec["tan"]) * 1e-6,
         ball_x_mm={n: lay.ball_x_m[n] * 1e3 for n in NUTS},
         ball_normal_load_N={n: Qs[:, system.ball_nut == n] for n in NUTS},
@@ -337,13 +392,5 @@ def solve(
             c: np.asarray(rec["ef"]).reshape(len(forces), -1)[:, system.elem_component == c] for c in comps
         },
         compliance_um_per_kN={p: 1e9 * np.array([row[p] for row in rec["split"]]) for p in (*PARTS, "total")},
-        misfit_um=lam * 1e6,
-        **base,
+        **done,
     )
-    log.info(
-        "beam solve: %d balls, %d Newton iterations, preload %s",
-        system.n_balls,
-        res.total_iterations,
-        {n: round(preload[n]["after"], 3) for n in NUTS},
-    )
-    return res
