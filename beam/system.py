@@ -76,18 +76,37 @@ class BeamSystem:
         comps = lay.components
         sizes = [len(lay.nodes_x_m[c]) for c in comps]
         self.offsets = dict(zip(comps, np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)))
-        n_nodes = int(sum(sizes))
         rigid = spec.beam.bodies == "rigid"
         bearing_rigid = spec.beam.fixed_bearing_stiffness_N_per_um is None
-        s0 = self.offsets["screw"]
         gap = spec.nut2.x_start_mm - spec.nut1.x_end_mm
         if "spacer" not in comps and gap > 1e-9:
             raise BeamInputError(
                 f"spacer: absent while the nuts are {gap:g} mm apart; allowed: a spacer between "
                 "the nuts, or nuts that abut (nut2.x_start_mm = nut1 end)"
             )
+        self.dof, self.n = self._number_unknowns(int(sum(sizes)), rigid, bearing_rigid)
+        if self.n == 0:
+            raise BeamInputError("beam: no free unknowns (rigid screw on a rigid bearing and no nut body)")
+        self._bar_elements()
+        self.rigid = rigid
+        self.K_bar = self._bar_stiffness(bearing_rigid)
+        self._balls()
+        self.groove = _groove_geometry(spec)
+        self.varying_angle = spec.contact.contact_angle_model == "varying"
+        self.ball_alpha_screw = spec.material_of("screw").thermal_expansion_per_K
+        self.ball_alpha_nut = np.array([spec.material_of(n).thermal_expansion_per_K for n in self.ball_nut])
+        self.P = self._ball_incidence()
+        self.PT = self.P.T.tocsr()
+        self._tangent_pattern()
+        self._absK, self._absPT = abs(self.K_bar), abs(self.PT)
 
-        # node -> unknown (union of bonded nodes)
+    # ------------------------------------------------------------------ construction
+    def _number_unknowns(self, n_nodes: int, rigid: bool, bearing_rigid: bool) -> tuple[np.ndarray, int]:
+        """(dof, n): the unknown of each node, the union of bonded nodes (nut 1's end with the
+        spacer's start, the spacer's end with nut 2's start, or the abutting nuts; one body per
+        part group when rigid), -1 for the nodes the rigid fixed bearing holds."""
+        lay, comps = self.layout, self.layout.components
+        s0 = self.offsets["screw"]
         owner = np.arange(n_nodes)
         last = {c: self.offsets[c] + len(lay.nodes_x_m[c]) - 1 for c in comps}
         if "spacer" in comps:
@@ -106,11 +125,12 @@ class BeamSystem:
         roots = np.unique(owner[~held])
         dof = np.full(n_nodes, -1, dtype=int)
         dof[~held] = np.searchsorted(roots, owner[~held])
-        self.dof, self.n = dof, len(roots)
-        if self.n == 0:
-            raise BeamInputError("beam: no free unknowns (rigid screw on a rigid bearing and no nut body)")
+        return dof, len(roots)
 
-        # bar elements of all components
+    def _bar_elements(self) -> None:
+        """The bar elements of all components: end nodes, E A / L, E A and alpha per element."""
+        spec, lay = self.spec, self.layout
+        comps = lay.components
         ei, ej, EA_L, EA, alpha = [], [], [], [], []
         for c in comps:
             x = lay.nodes_x_m[c]
@@ -126,18 +146,24 @@ class BeamSystem:
         self.elem_EA_L, self.elem_EA_N = np.concatenate(EA_L), np.concatenate(EA)
         self.elem_alpha = np.concatenate(alpha)
         self.elem_component = np.concatenate([[c] * (len(lay.nodes_x_m[c]) - 1) for c in comps])
-        self.rigid = rigid
-        k = np.zeros_like(self.elem_EA_L) if rigid else self.elem_EA_L  # rigid bodies: no bar strain
+
+    def _bar_stiffness(self, bearing_rigid: bool) -> sp.csr_matrix:
+        """K_bar on the unknowns: k = E A / L [[1, -1], [-1, 1]] per element (zero for rigid
+        bodies), plus the fixed bearing's spring at the screw's first node when it is elastic."""
+        k = np.zeros_like(self.elem_EA_L) if self.rigid else self.elem_EA_L  # rigid bodies: no bar strain
         rows = np.concatenate([self.elem_i, self.elem_j, self.elem_i, self.elem_j])
         cols = np.concatenate([self.elem_i, self.elem_j, self.elem_j, self.elem_i])
         vals = np.concatenate([k, k, -k, -k])
         if not bearing_rigid:
+            s0 = self.offsets["screw"]
             rows = np.append(rows, s0)
             cols = np.append(cols, s0)
-            vals = np.append(vals, spec.beam.fixed_bearing_stiffness_N_per_um * 1e6)
-        self.K_bar = self._reduce_matrix(rows, cols, vals)
+            vals = np.append(vals, self.spec.beam.fixed_bearing_stiffness_N_per_um * 1e6)
+        return self._reduce_matrix(rows, cols, vals)
 
-        # balls
+    def _balls(self) -> None:
+        """Every ball's nut and screw node and unknown, flank sign and nut (nut 1's, then nut 2's)."""
+        lay, s0 = self.layout, self.offsets["screw"]
         bn, bs, sg, lab = [], [], [], []
         for nut in NUTS:
             bn.append(self.offsets[nut] + lay.ball_node[nut])
@@ -145,39 +171,19 @@ class BeamSystem:
             sg.append(np.full(len(lay.ball_x_m[nut]), FLANK[nut]))
             lab.append(np.full(len(lay.ball_x_m[nut]), nut))
         self.ball_nut_node, self.ball_screw_node = np.concatenate(bn), np.concatenate(bs)
-        self.ball_nut_dof = dof[self.ball_nut_node]
-        self.ball_screw_dof = dof[self.ball_screw_node]
+        self.ball_nut_dof = self.dof[self.ball_nut_node]
+        self.ball_screw_dof = self.dof[self.ball_screw_node]
         self.ball_sign = np.concatenate(sg)
         self.ball_nut = np.concatenate(lab)
         self.n_balls = len(self.ball_sign)
-        # groove geometry of the contact plane (Harris: groove curvature centres, A_0 = (f_s + f_n - 1) D)
-        a0 = np.radians(spec.contact.contact_angle_deg)
-        D = 1e-3 * spec.balls.diameter_mm
-        Rp = 0.5e-3 * spec.screw.pitch_diameter_mm
-        r_s, r_n = spec.contact.screw_conformity * D, spec.contact.nut_conformity * D
-        self.groove = dict(
-            cos_a=float(np.cos(a0)),
-            sin_a=float(np.sin(a0)),
-            cos_phi=float(np.cos(spec.lead_angle_rad)),
-            half_D_m=0.5 * D,
-            r_s_m=r_s,
-            r_n_m=r_n,
-            A0_m=r_s + r_n - D,
-            R_Cs_m=Rp + (r_s - 0.5 * D) * np.cos(a0),
-            R_Cn_m=Rp - (r_n - 0.5 * D) * np.cos(a0),
-        )
-        self.varying_angle = spec.contact.contact_angle_model == "varying"
-        self.ball_alpha_screw = spec.material_of("screw").thermal_expansion_per_K
-        self.ball_alpha_nut = np.array([spec.material_of(n).thermal_expansion_per_K for n in self.ball_nut])
-        # balls x unknowns incidence: d(delta)/du = c * P
+
+    def _ball_incidence(self) -> sp.csr_matrix:
+        """P, balls x unknowns: d(axial relative approach)/du = sigma (e_n - e_s), held nodes left out."""
         r = np.concatenate([np.arange(self.n_balls)] * 2)
         cidx = np.concatenate([self.ball_nut_dof, self.ball_screw_dof])
         v = np.concatenate([self.ball_sign, -self.ball_sign])
         keep = cidx >= 0
-        self.P = sp.csr_matrix((v[keep], (r[keep], cidx[keep])), shape=(self.n_balls, self.n))
-        self.PT = self.P.T.tocsr()
-        self._tangent_pattern()
-        self._absK, self._absPT = abs(self.K_bar), abs(self.PT)
+        return sp.csr_matrix((v[keep], (r[keep], cidx[keep])), shape=(self.n_balls, self.n))
 
     # ------------------------------------------------------------------ helpers
     def _reduce_matrix(self, rows, cols, vals) -> sp.csr_matrix:
@@ -343,6 +349,26 @@ class BeamSystem:
         if dT_nodes_K is not None:
             strain = strain - self.thermal_strain(dT_nodes_K)
         return self.elem_EA_N * strain
+
+
+def _groove_geometry(spec) -> dict:
+    """The groove geometry of the contact plane (Harris: the groove curvature centres at radii
+    R_Cs, R_Cn and the unloaded distance A_0 = (f_s + f_n - 1) D between them)."""
+    a0 = np.radians(spec.contact.contact_angle_deg)
+    D = 1e-3 * spec.balls.diameter_mm
+    Rp = 0.5e-3 * spec.screw.pitch_diameter_mm
+    r_s, r_n = spec.contact.screw_conformity * D, spec.contact.nut_conformity * D
+    return dict(
+        cos_a=float(np.cos(a0)),
+        sin_a=float(np.sin(a0)),
+        cos_phi=float(np.cos(spec.lead_angle_rad)),
+        half_D_m=0.5 * D,
+        r_s_m=r_s,
+        r_n_m=r_n,
+        A0_m=r_s + r_n - D,
+        R_Cs_m=Rp + (r_s - 0.5 * D) * np.cos(a0),
+        R_Cn_m=Rp - (r_n - 0.5 * D) * np.cos(a0),
+    )
 
 
 def build_system(spec, lay: BeamLayout, contact) -> BeamSystem:
