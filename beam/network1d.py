@@ -261,6 +261,18 @@ class Assembly:
 def assemble(bars, faces=(), links=()) -> Assembly:
     """Number the unknowns and assemble conduction [K] (eq. 4.14) and the thermal connections."""
     bars = tuple(bars)
+    off, n_nodes = _check_network(bars, faces, links)
+    by = {b.name: b for b in bars}
+    dof, n = _bonded_unknowns(by, off, links, n_nodes)
+    trip = _Triplets(dof)
+    _add_conduction(trip, bars, off)
+    _add_links(trip, by, off, links)
+    return Assembly(bars, tuple(faces), n, off, dof, trip.matrix(n), _face_geometry(by, off, faces))
+
+
+def _check_network(bars: tuple, faces, links) -> tuple[dict, int]:
+    """(bar -> index of its first node, number of nodes); the bars' names unique, their nodes
+    ascending with one section per element, and every link and face on a known bar."""
     names = [b.name for b in bars]
     if len(set(names)) != len(names):
         raise BeamInputError(f"bars: duplicate names {names}")
@@ -270,52 +282,66 @@ def assemble(bars, faces=(), links=()) -> Assembly:
             raise BeamInputError(f"bar {b.name!r}: x_m must ascend and area_m2 have one value per element")
         off[b.name] = n_nodes
         n_nodes += len(b.x_m)
-    by = {b.name: b for b in bars}
     for lk in links:
         for nm in (lk.a, lk.b):
-            if nm not in by:
+            if nm not in off:
                 raise BeamInputError(f"link {lk.a!r}-{lk.b!r}: bar {nm!r} unknown; allowed: {names}")
     for f in faces:
-        if f.bar not in by:
+        if f.bar not in off:
             raise BeamInputError(f"face {f.name!r}: bar {f.bar!r} unknown; allowed: {names}")
+    return off, n_nodes
 
-    def node_at(bar, x):
-        i = int(np.argmin(np.abs(by[bar].x_m - x)))
-        if abs(by[bar].x_m[i] - x) > TOL_X:
-            raise BeamInputError(f"bar {bar!r}: x = {x!r} m is not a node")
-        return off[bar] + i
 
-    def nodes_at(bar, xs):
-        x = by[bar].x_m
-        i = np.clip(np.searchsorted(x, xs - TOL_X), 0, len(x) - 1)
-        if np.any(np.abs(x[i] - xs) > TOL_X):
-            raise BeamInputError(f"link to bar {bar!r}: positions {xs[np.abs(x[i] - xs) > TOL_X]} m are not its nodes")
-        return off[bar] + i
+def _node_at(by: dict, off: dict, bar: str, x: float) -> int:
+    """Node index of ``bar`` at ``x`` [m]; raises when x is not one of its nodes."""
+    i = int(np.argmin(np.abs(by[bar].x_m - x)))
+    if abs(by[bar].x_m[i] - x) > TOL_X:
+        raise BeamInputError(f"bar {bar!r}: x = {x!r} m is not a node")
+    return off[bar] + i
 
+
+def _nodes_at(by: dict, off: dict, bar: str, xs: np.ndarray) -> np.ndarray:
+    """Node indices of ``bar`` at the positions ``xs`` [m] of a link; raises when one is not a node."""
+    x = by[bar].x_m
+    i = np.clip(np.searchsorted(x, xs - TOL_X), 0, len(x) - 1)
+    if np.any(np.abs(x[i] - xs) > TOL_X):
+        raise BeamInputError(f"link to bar {bar!r}: positions {xs[np.abs(x[i] - xs) > TOL_X]} m are not its nodes")
+    return off[bar] + i
+
+
+def _bonded_unknowns(by: dict, off: dict, links, n_nodes: int) -> tuple[np.ndarray, int]:
+    """(dof, n): the unknown of every node, bonded node pairs sharing one."""
     owner = np.arange(n_nodes)
     for lk in links:
         if lk.bonded:
-            i, j = node_at(lk.a, lk.x0_m), node_at(lk.b, lk.x0_m)
+            i, j = _node_at(by, off, lk.a, lk.x0_m), _node_at(by, off, lk.b, lk.x0_m)
             owner[owner == owner[j]] = owner[i]
     roots, dof = np.unique(owner, return_inverse=True)
-    n = len(roots)
+    return dof, len(roots)
 
-    trip = _Triplets(dof)
+
+def _add_conduction(trip: _Triplets, bars: tuple, off: dict) -> None:
+    """Conduction along each bar, k A / L [[1, -1], [-1, 1]] per element (eq. 4.14)."""
     for b in bars:
         i = off[b.name] + np.arange(len(b.x_m) - 1)
         g = b.k_W_per_mK * b.area_m2 / np.diff(b.x_m)
         trip.pairs(i, i + 1, g, -g)
+
+
+def _add_links(trip: _Triplets, by: dict, off: dict, links) -> None:
+    """The thermal connections: a point conductance G between two nodes, or G' per unit length
+    over bar a's elements in [x0, x1] with the consistent coupling of coincident nodes."""
     for lk in links:
         if lk.bonded:
             continue
         if lk.G_point > 0:
-            i, j = np.array([node_at(lk.a, lk.x0_m)]), np.array([node_at(lk.b, lk.x0_m)])
+            i, j = np.array([_node_at(by, off, lk.a, lk.x0_m)]), np.array([_node_at(by, off, lk.b, lk.x0_m)])
             trip.pairs(i, j, np.array([lk.G_point]), np.array([-lk.G_point]))
             continue
         xa = by[lk.a].x_m
         sel = np.flatnonzero((xa[:-1] >= lk.x0_m - TOL_X) & (xa[1:] <= lk.x1_m + TOL_X))
         ia = off[lk.a] + sel
-        ib, jb = nodes_at(lk.b, xa[sel]), nodes_at(lk.b, xa[sel + 1])
+        ib, jb = _nodes_at(by, off, lk.b, xa[sel]), _nodes_at(by, off, lk.b, xa[sel + 1])
         L = np.diff(xa)[sel]
         d, o = _lumped_pair(L, lk.G_per_m)
         # energy of G' (T_a - T_b)^2 / 2 with T_a - T_b linear on the element: +M on a-a and b-b,
@@ -324,8 +350,11 @@ def assemble(bars, faces=(), links=()) -> Assembly:
         trip.pairs(ib, jb, d, o)
         trip.block(ia, ia + 1, ib, jb, -d, -o)
         trip.block(ib, jb, ia, ia + 1, -d, -o)
-    K_cond = trip.matrix(n)
 
+
+def _face_geometry(by: dict, off: dict, faces) -> tuple:
+    """(Face, node indices, element lengths or None, perimeters or None) of every face: a lateral
+    face on its elements with a perimeter, a point face on its node."""
     fgeo = []
     for f in faces:
         if f.kind == "lateral":
@@ -338,7 +367,7 @@ def assemble(bars, faces=(), links=()) -> Assembly:
             fgeo.append((f, np.array([off[f.bar] + f.node]), None, None))
         else:
             raise BeamInputError(f"face {f.name!r}: kind {f.kind!r}; allowed: 'lateral', 'point'")
-    return Assembly(bars, tuple(faces), n, off, dof, K_cond, tuple(fgeo))
+    return tuple(fgeo)
 
 
 def capacity_matrix(asm: Assembly) -> sp.csr_matrix:
