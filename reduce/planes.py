@@ -235,26 +235,65 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     See the module docstring for what a section is at nodes, faces and end faces.  No input is
     modified.
     """
+    points, tet, names, tpart, nodes = _validated(points_m, tets, tet_part, part_names, nodes_x_m)
+    X = points[:, 0]
+    tol = _snap_tolerance(X, snap_tol_m)
+    components, x_all, row_offsets = _plane_rows(nodes, names, tpart)
+    pair_tet, pair_row = _pairs(tet, tpart, components, names, nodes, X, tol)
+    tv, pair_row, d, code = _cuts_with_area(tet[pair_tet], pair_row, X, x_all, tol)
+    node_a, node_b, t, tri_area = _polygons(points, tv, d, code)
+
+    area = np.bincount(pair_row, tri_area.sum(axis=1), x_all.size)
+    _check_sections(area, x_all, row_offsets, components, names, X, tet, tpart)
+    log.info("cut %d planes of %d components: %d polygons", x_all.size, len(components), pair_row.size)
+    return PlaneCuts(
+        components=components,
+        row_offsets=row_offsets,
+        x_m=x_all,
+        area_m2=area,
+        pair_row=pair_row,
+        node_a=node_a,
+        node_b=node_b,
+        t=t,
+        tri_area_m2=tri_area,
+        n_points=points.shape[0],
+        snap_tol_m=tol,
+    )
+
+
+def _validated(points_m, tets, tet_part, part_names, nodes_x_m):
+    """(points, tets, part names, tet parts, nodes) as checked arrays (:mod:`reduce._validate`)."""
     points = v.validate_points(points_m)
     tet = v.validate_tets(tets, points.shape[0])
     names = v.validate_part_names(part_names)
     tpart = v.validate_tet_part(tet_part, tet.shape[0], len(names))
-    nodes = v.validate_nodes(nodes_x_m, names)
-    X = points[:, 0]
-    if snap_tol_m is None:
-        snap_tol_m = SNAP_REL * max(float(np.ptp(X)), float(np.abs(X).max()), np.finfo(float).tiny)
-    v.check_snap_tol(snap_tol_m)
-    tol = float(snap_tol_m)
+    return points, tet, names, tpart, v.validate_nodes(nodes_x_m, names)
 
+
+def _plane_rows(nodes: dict, names, tpart):
+    """(components, plane position of every row, row offsets of the components): the beam nodes
+    of all components one after the other; each component must have tetrahedra."""
     components = tuple(nodes)
     x_all = np.concatenate([nodes[c] for c in components])
     row_offsets = np.concatenate([[0], np.cumsum([nodes[c].size for c in components])])
     for name in components:
         if not np.any(tpart == names.index(name)):
             raise ReductionError(f"component {name!r} has no tetrahedra in the mesh (tet_part never equals its index)")
-    pair_tet, pair_row = _pairs(tet, tpart, components, names, nodes, X, tol)
+    return components, x_all, row_offsets
 
-    tv = tet[pair_tet]
+
+def _snap_tolerance(X: np.ndarray, snap_tol_m: float | None) -> float:
+    """The snapping distance [m]: as given (checked), else :data:`SNAP_REL` of the mesh's extent along x."""
+    if snap_tol_m is None:
+        snap_tol_m = SNAP_REL * max(float(np.ptp(X)), float(np.abs(X).max()), np.finfo(float).tiny)
+    v.check_snap_tol(snap_tol_m)
+    return float(snap_tol_m)
+
+
+def _cuts_with_area(tv, pair_row, X, x_all, tol):
+    """(vertices, row, signed distances to the plane, pattern code) of the cuts that have area:
+    each vertex below, on or above the plane gives the pattern of :mod:`reduce.cut_table`; a face
+    lying on the plane is kept once (it belongs to the tetrahedra on both sides)."""
     d = X[tv] - x_all[pair_row, None]
     # side of each vertex: 0 below, 1 on (within tol), 2 above
     side = (d >= -tol).view(np.int8) + (d > tol).view(np.int8)
@@ -271,8 +310,13 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
         _, first = np.unique(key, axis=0, return_index=True)
         keep[face] = False
         keep[face[first]] = True
-    tv, pair_row, d, code = tv[keep], pair_row[keep], d[keep], code[keep]
+    return tv[keep], pair_row[keep], d[keep], code[keep]
 
+
+def _polygons(points, tv, d, code):
+    """(node_a, node_b, t, triangle areas) of each cut polygon: its four points on the edges of
+    the cut's pattern, p = p_a + t (p_b - p_a), and the areas of its triangles (p0, p1, p2) and
+    (p0, p2, p3) in the plane."""
     local = EDGES[code]
     la, lb = local[..., 0], local[..., 1]
     rows = np.arange(tv.shape[0])[:, None]
@@ -285,8 +329,12 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
     y = ya + t * (Y[node_b] - ya)
     z = za + t * (Z[node_b] - za)
     tri_area = np.column_stack([_tri_area(y, z, 1, 2), _tri_area(y, z, 2, 3)])
+    return node_a, node_b, t, tri_area
 
-    area = np.bincount(pair_row, tri_area.sum(axis=1), x_all.size)
+
+def _check_sections(area, x_all, row_offsets, components, names, X, tet, tpart) -> None:
+    """Every beam node's plane cuts its component with positive area; the error names the first
+    that does not, with the component's extent along x."""
     empty = np.flatnonzero(~(area > 0))
     if empty.size:
         r = int(empty[0])
@@ -298,20 +346,6 @@ def cut_planes(points_m, tets, tet_part, part_names, nodes_x_m, snap_tol_m: floa
             f"beam node {r - row_offsets[k]} of component {name!r} at x = {float(x_all[r])!r} m cuts no tetrahedron of "
             f"{name!r} with positive area (the component spans x = {lo_x!r} .. {hi_x!r} m)"
         )
-    log.info("cut %d planes of %d components: %d polygons", x_all.size, len(components), pair_row.size)
-    return PlaneCuts(
-        components=components,
-        row_offsets=row_offsets,
-        x_m=x_all,
-        area_m2=area,
-        pair_row=pair_row,
-        node_a=node_a,
-        node_b=node_b,
-        t=t,
-        tri_area_m2=tri_area,
-        n_points=points.shape[0],
-        snap_tol_m=tol,
-    )
 
 
 def _tri_area(y: np.ndarray, z: np.ndarray, i: int, j: int) -> np.ndarray:
