@@ -65,13 +65,7 @@ def read_csv(path) -> ReducedTemperatures:
     path = Path(path)
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    if not rows:
-        raise ReductionError(f"{path}: empty file; expected the header {','.join(CSV_COLUMNS)}")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in CSV_COLUMNS if c not in header]
-    if missing:
-        raise ReductionError(f"{path}: missing columns {missing}; the header must contain {list(CSV_COLUMNS)}")
-    col = {c: header.index(c) for c in CSV_COLUMNS}
+    header, col = _header_columns(path, rows)
     names: list[str] = []
     comp, node, stats = [], [], {c: [] for c in CSV_COLUMNS[2:]}
     for line, row in enumerate(rows[1:], start=2):
@@ -85,24 +79,51 @@ def read_csv(path) -> ReducedTemperatures:
         if name not in names:
             names.append(name)
         comp.append(names.index(name))
-        cell = row[col["node"]].strip()
-        try:
-            node.append(int(cell))
-        except ValueError:
-            raise ReductionError(f"{path}: line {line}, column node: {cell!r} is not an integer") from None
+        node.append(_integer_cell(path, line, row[col["node"]]))
         for c in CSV_COLUMNS[2:]:
-            cell = row[col[c]].strip()
-            try:
-                val = float(cell)
-            except ValueError:
-                raise ReductionError(f"{path}: line {line}, column {c}: {cell!r} is not a number") from None
-            if not math.isfinite(val):
-                raise ReductionError(f"{path}: line {line}, column {c}: {cell!r} is not finite")
-            stats[c].append(val)
+            stats[c].append(_finite_cell(path, line, c, row[col[c]]))
     comp_a = np.array(comp, dtype=np.intp)
     order = np.argsort(comp_a, kind="stable")
     comp_a, node_a = comp_a[order], np.array(node, dtype=np.intp)[order]
     fields = {f: np.array(stats[c])[order] / s for c, (f, s) in _SCALE.items()}
+    _check_component_rows(path, names, comp_a, node_a, fields["x_m"])
+    return ReducedTemperatures(tuple(names), comp_a, node_a, **fields)
+
+
+def _header_columns(path: Path, rows: list) -> tuple[list, dict]:
+    """(header cells, column -> its index in a row); raises on an empty file or missing columns."""
+    if not rows:
+        raise ReductionError(f"{path}: empty file; expected the header {','.join(CSV_COLUMNS)}")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in CSV_COLUMNS if c not in header]
+    if missing:
+        raise ReductionError(f"{path}: missing columns {missing}; the header must contain {list(CSV_COLUMNS)}")
+    return header, {c: header.index(c) for c in CSV_COLUMNS}
+
+
+def _integer_cell(path: Path, line: int, cell: str) -> int:
+    """The node index in a cell of the ``node`` column."""
+    cell = cell.strip()
+    try:
+        return int(cell)
+    except ValueError:
+        raise ReductionError(f"{path}: line {line}, column node: {cell!r} is not an integer") from None
+
+
+def _finite_cell(path: Path, line: int, column: str, cell: str) -> float:
+    """The finite number in a cell of a numeric column."""
+    cell = cell.strip()
+    try:
+        val = float(cell)
+    except ValueError:
+        raise ReductionError(f"{path}: line {line}, column {column}: {cell!r} is not a number") from None
+    if not math.isfinite(val):
+        raise ReductionError(f"{path}: line {line}, column {column}: {cell!r} is not finite")
+    return val
+
+
+def _check_component_rows(path: Path, names: list, comp_a: np.ndarray, node_a: np.ndarray, x_m: np.ndarray) -> None:
+    """Per component: nodes 0..n-1 in file order and x strictly increasing with node."""
     for k, name in enumerate(names):
         rows_k = comp_a == k
         if not np.array_equal(node_a[rows_k], np.arange(rows_k.sum())):
@@ -110,9 +131,8 @@ def read_csv(path) -> ReducedTemperatures:
                 f"{path}: nodes of component {name!r} must run 0..{rows_k.sum() - 1} in file order; "
                 f"got {node_a[rows_k].tolist()[:10]}"
             )
-        if np.any(np.diff(fields["x_m"][rows_k]) <= 0):
+        if np.any(np.diff(x_m[rows_k]) <= 0):
             raise ReductionError(f"{path}: x_mm of component {name!r} must be strictly increasing with node")
-    return ReducedTemperatures(tuple(names), comp_a, node_a, **fields)
 
 
 def write_vtu(res: ReducedTemperatures, path) -> None:
