@@ -315,8 +315,60 @@ def _fixed_point(op: _Operator, prob: ThermalProblem):
     powers = {s.name: s.power_W for s in op.sources if op.unit_loads[s.name] is not None}
     b = op.load(powers)
     t_assembly = time.perf_counter() - t0
+    it = _iterate_h(op, prob, b)
+    h_tot = _per_triangle(it.h_conv, it.h_rad)
+    balance = _heat_balance(op, powers, it.theta, it.h_conv, it.h_rad)
+    if not it.converged:
+        log.warning("thermal fixed point not converged after %d iterations (change %.3e K)", it.n_iter, it.change)
+    log.info(
+        "thermal solve: %d iterations, CG %s, mismatch %.2e", it.n_iter, it.cg_iterations, balance["relative_mismatch"]
+    )
+    result = ThermalResult(
+        T_C=prob.air_C + it.theta,
+        converged=bool(it.converged and it.stats.converged),
+        iterations=it.n_iter,
+        residual=it.stats.residual,
+        change_K=it.change,
+        heat_balance=balance,
+        h_W_per_m2K=_mean_h(op, h_tot),
+        timings_s={"assembly": t_assembly + it.t_robin, "solve": it.t_solve},
+        stats={
+            "n_nodes": mesh.n_nodes,
+            "n_tets": mesh.n_tets,
+            "cg_iterations": it.cg_iterations,
+            "solver_levels": it.solver.levels if it.solver is not None else 0,
+        },
+        facet_h={f.role: h for f, h in zip(prob.faces, h_tot)},
+    )
+    return result, it.solver
 
-    air = prob.air_C
+
+@dataclass(frozen=True)
+class _HIteration:
+    """Outcome of the fixed point on h: the last field theta and the h evaluated last (at which
+    theta was solved when converged), the solver, its statistics and the times spent."""
+
+    theta: np.ndarray
+    h_conv: object
+    h_rad: object
+    solver: object
+    cg_iterations: list
+    t_solve: float
+    t_robin: float
+    converged: bool
+    change: float
+    stats: LinearSolveStats
+    n_iter: int
+
+
+def _iterate_h(op: _Operator, prob: ThermalProblem, b: np.ndarray) -> _HIteration:
+    """theta = G(theta), G the field solved with h evaluated at theta, Anderson-accelerated, until
+    the largest nodal |G(x) - x| is below ``prob.tolerance_K`` (one solve when h is fixed).
+
+    Inexact fixed point (forcing terms as in Eisenstat & Walker, SIAM J. Sci. Comput. 17, 1996):
+    early solves need only be accurate against the change h(T) still makes; the last one is
+    solved to linear_rtol, so the converged field and its heat balance are at full precision."""
+    mesh, air = op.mesh, prob.air_C
     x = None  # the iterate at which h is evaluated; first guess: 1 K above the air (free convection > 0)
     h_conv, h_rad = op.film_coefficients(np.full(mesh.n_nodes, air + 1.0))
     solver = None
@@ -324,9 +376,6 @@ def _fixed_point(op: _Operator, prob: ThermalProblem):
     converged, change, stats = False, np.inf, LinearSolveStats(True, 0, 0.0)
     history: list[tuple[np.ndarray, np.ndarray]] = []
     n_iter = 0
-    # Inexact fixed point (forcing terms as in Eisenstat & Walker, SIAM J. Sci. Comput. 17, 1996):
-    # early solves need only be accurate against the change h(T) still makes; the last one is
-    # solved to linear_rtol, so the converged field and its heat balance are at full precision.
     rtol = prob.linear_rtol if prob.h_fixed else max(prob.linear_rtol, 1e-4)
     theta = np.zeros(mesh.n_nodes)
     for n_iter in range(1, prob.max_iterations + 1):
@@ -351,35 +400,17 @@ def _fixed_point(op: _Operator, prob: ThermalProblem):
             if change < prob.tolerance_K and rtol <= prob.linear_rtol:
                 converged = True
                 break
-        scale = max(float(np.max(np.abs(theta))), 1e-300)
-        rtol = (
-            prob.linear_rtol if change < prob.tolerance_K else max(prob.linear_rtol, min(1e-4, 1e-3 * change / scale))
-        )
+        rtol = _forcing_rtol(prob, change, theta)
         x = theta if x is None else _anderson(history, x, theta)
         h_conv, h_rad = op.film_coefficients(air + x)
-    h_tot = _per_triangle(h_conv, h_rad)
-    balance = _heat_balance(op, powers, theta, h_conv, h_rad)
-    if not converged:
-        log.warning("thermal fixed point not converged after %d iterations (change %.3e K)", n_iter, change)
-    log.info("thermal solve: %d iterations, CG %s, mismatch %.2e", n_iter, cg_iterations, balance["relative_mismatch"])
-    result = ThermalResult(
-        T_C=air + theta,
-        converged=bool(converged and stats.converged),
-        iterations=n_iter,
-        residual=stats.residual,
-        change_K=change,
-        heat_balance=balance,
-        h_W_per_m2K=_mean_h(op, h_tot),
-        timings_s={"assembly": t_assembly + t_robin, "solve": t_solve},
-        stats={
-            "n_nodes": mesh.n_nodes,
-            "n_tets": mesh.n_tets,
-            "cg_iterations": cg_iterations,
-            "solver_levels": solver.levels if solver is not None else 0,
-        },
-        facet_h={f.role: h for f, h in zip(prob.faces, h_tot)},
-    )
-    return result, solver
+    return _HIteration(theta, h_conv, h_rad, solver, cg_iterations, t_solve, t_robin, converged, change, stats, n_iter)
+
+
+def _forcing_rtol(prob: ThermalProblem, change: float, theta: np.ndarray) -> float:
+    """The next solve's relative tolerance: ``linear_rtol`` once the change is within tolerance,
+    else 1e-3 of the change relative to the field (at most 1e-4, at least ``linear_rtol``)."""
+    scale = max(float(np.max(np.abs(theta))), 1e-300)
+    return prob.linear_rtol if change < prob.tolerance_K else max(prob.linear_rtol, min(1e-4, 1e-3 * change / scale))
 
 
 # ------------------------------------------------------------------------------ superposition
