@@ -3,23 +3,14 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from ballscrew import spec
 from beam import hertz
 from beam.errors import BeamInputError
-
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
-
-@pytest.fixture(scope="module")
-def bench():
-    return spec.load(EXAMPLES / "reference_bench.toml")
 
 
 def _K(e2):
@@ -55,14 +46,14 @@ def johnson_load_N(contact: hertz.PointContact, delta_m: float) -> float:
 
 @pytest.mark.parametrize("body", ["screw", "nut"])
 @pytest.mark.parametrize("Q_N", [1.0, 57.3, 400.0])
-def test_approach_matches_elliptic_integral_solution(bench, body, Q_N):
-    c = getattr(hertz.ball_contact(bench), body)
+def test_approach_matches_elliptic_integral_solution(bench_spec, body, Q_N):
+    c = getattr(hertz.ball_contact(bench_spec), body)
     delta = float(c.approach_m(Q_N))
     assert johnson_load_N(c, delta) == pytest.approx(Q_N, rel=1e-6)
 
 
-def test_series_contacts_obey_three_halves_power(bench):
-    ball = hertz.ball_contact(bench)
+def test_series_contacts_obey_three_halves_power(bench_spec):
+    ball = hertz.ball_contact(bench_spec)
     Q = np.array([5.0, 50.0, 500.0])
     delta = ball.approach_m(Q)
     # same load through both contacts: delta = delta_screw(Q) + delta_nut(Q), Q = K delta^1.5
@@ -76,8 +67,8 @@ def test_series_contacts_obey_three_halves_power(bench):
 
 
 @pytest.mark.parametrize("body", ["screw", "nut"])
-def test_hamrock_brewe_fit_within_published_accuracy(bench, body):
-    c = getattr(hertz.ball_contact(bench), body)
+def test_hamrock_brewe_fit_within_published_accuracy(bench_spec, body):
+    c = getattr(hertz.ball_contact(bench_spec), body)
     Q = np.array([1.0, 60.0, 1000.0])
     rel = hertz.hamrock_brewe_approach_m(c, Q) / c.approach_m(Q) - 1.0
     # Brewe & Hamrock (1977): fits within about 3 % for 1 <= R_y/R_x <= 100
@@ -94,11 +85,11 @@ def test_circular_contact_reduces_to_sphere_on_flat():
     assert float(c.approach_m(Q)) == pytest.approx(expected, rel=1e-12)
 
 
-def test_contact_geometry_of_the_bench(bench):
+def test_contact_geometry_of_the_bench(bench_spec):
     """Lead angle and contact angle enter the rolling curvature, conformity the groove curvature."""
-    ball = hertz.ball_contact(bench)
+    ball = hertz.ball_contact(bench_spec)
     D, d0 = 6e-3, 40e-3
-    ca, cphi = math.cos(math.radians(45)), math.cos(bench.lead_angle_rad)
+    ca, cphi = math.cos(math.radians(45)), math.cos(bench_spec.lead_angle_rad)
     sum_screw = 4 / D + 2 * ca * cphi**2 / (d0 - D * ca) - 1 / (0.54 * D)
     assert ball.screw.sum_rho_per_m == pytest.approx(sum_screw, rel=1e-14)
     assert ball.axial_factor == pytest.approx(math.sin(math.radians(45)) * cphi, rel=1e-14)
@@ -118,12 +109,12 @@ def test_bad_conformity_raises():
 
 @pytest.mark.parametrize("nut", ["nut1", "nut2"])
 @pytest.mark.parametrize("delta_ax_m", [2e-6, 1.5e-5])
-def test_nut_axial_constant_against_ellipsoidal_pressure(bench, nut, delta_ax_m):
+def test_nut_axial_constant_against_ellipsoidal_pressure(bench_spec, nut, delta_ax_m):
     """F_ax = N Q sin(alpha) cos(phi) at delta_n = delta_ax sin(alpha) cos(phi) (eq. 3.17), Q from
     the Johnson pressure integral with the approach split between the two series contacts so that
     both carry the same load."""
-    ball = hertz.ball_contact(bench)
-    s = math.sin(math.radians(bench.contact.contact_angle_deg)) * math.cos(bench.lead_angle_rad)
+    ball = hertz.ball_contact(bench_spec)
+    s = math.sin(math.radians(bench_spec.contact.contact_angle_deg)) * math.cos(bench_spec.lead_angle_rad)
     dn = delta_ax_m * s
     split = brentq(
         lambda f: johnson_load_N(ball.screw, f * dn) - johnson_load_N(ball.nut, (1 - f) * dn),
@@ -132,10 +123,10 @@ def test_nut_axial_constant_against_ellipsoidal_pressure(bench, nut, delta_ax_m)
         xtol=1e-14,
     )
     Q = johnson_load_N(ball.screw, split * dn)
-    F_ax = bench.balls_per_nut(nut) * Q * s
-    assert hertz.nut_axial_constant(bench, nut) * delta_ax_m**1.5 == pytest.approx(F_ax, rel=1e-6)
+    F_ax = bench_spec.balls_per_nut(nut) * Q * s
+    assert hertz.nut_axial_constant(bench_spec, nut) * delta_ax_m**1.5 == pytest.approx(F_ax, rel=1e-6)
 
 
-def test_nut_axial_constant_bad_nut_raises(bench):
+def test_nut_axial_constant_bad_nut_raises(bench_spec):
     with pytest.raises(BeamInputError, match="nut"):
-        hertz.nut_axial_constant(bench, "nut3")
+        hertz.nut_axial_constant(bench_spec, "nut3")

@@ -24,13 +24,8 @@ log = logging.getLogger(__name__)
 
 
 @pytest.fixture(scope="module")
-def bench():
-    return spec.load(EXAMPLES / "reference_bench.toml")
-
-
-@pytest.fixture(scope="module")
-def bench_result(bench):
-    return beam.solve(bench)
+def bench_result(bench_spec):
+    return beam.solve(bench_spec)
 
 
 def uniform_T(spec_, lay, rise):
@@ -39,71 +34,74 @@ def uniform_T(spec_, lay, rise):
 
 
 # ----------------------------------------------------------------------------- layout
-def test_layout_has_every_ball_and_part_end_as_node(bench):
-    lay = beam.layout(bench)
+def test_layout_has_every_ball_and_part_end_as_node(bench_spec):
+    lay = beam.layout(bench_spec)
     assert set(lay.components) == {"screw", "nut1", "nut2", "spacer"}
     for nut in ("nut1", "nut2"):
-        assert len(lay.ball_x_m[nut]) == bench.balls_per_nut(nut) == 104
+        assert len(lay.ball_x_m[nut]) == bench_spec.balls_per_nut(nut) == 104
         np.testing.assert_allclose(lay.nodes_x_m[nut][lay.ball_node[nut]], lay.ball_x_m[nut], atol=1e-12)
         np.testing.assert_allclose(lay.nodes_x_m["screw"][lay.ball_screw_node[nut]], lay.ball_x_m[nut], atol=1e-12)
-        a, b = bench.part_range_mm(nut)
+        a, b = bench_spec.part_range_mm(nut)
         assert lay.nodes_x_m[nut][[0, -1]] * 1e3 == pytest.approx([a, b])
-    assert np.diff(lay.nodes_x_m["screw"]).max() <= bench.beam.element_size_mm * 1e-3 + 1e-12
+    assert np.diff(lay.nodes_x_m["screw"]).max() <= bench_spec.beam.element_size_mm * 1e-3 + 1e-12
     for x_mm in (0.0, 60.0, 420.0, 436.0, 504.0, 516.0, 584.0, 960.0, 1000.0):
         assert np.min(np.abs(lay.nodes_x_m["screw"] * 1e3 - x_mm)) < 1e-6
 
 
 # ----------------------------------------------------------------------------- bar closed forms
-def _screw_block(bench):
+def _screw_block(bench_spec):
     """The screw's bar stiffness alone (nuts detached), fixed at x = 0."""
-    lay = beam.layout(bench)
-    system = build_system(bench, lay, hertz.ball_contact(bench))
+    lay = beam.layout(bench_spec)
+    system = build_system(bench_spec, lay, hertz.ball_contact(bench_spec))
     o, n = system.offsets["screw"], len(lay.nodes_x_m["screw"])
     d = system.dof[o : o + n]
     return lay, system, d
 
 
-def _screw_compliance(bench, x_m):
+def _screw_compliance(bench_spec, x_m):
     """Sum of L_i / (E A_i) over the stepped screw (journal, core, journal) [m/N]."""
-    E = bench.material_of("screw").youngs_modulus_GPa * 1e9
-    pieces = np.array([0.0, bench.seat_fixed_end_mm, bench.seat_floating_start_mm, bench.screw.length_mm]) * 1e-3
+    E = bench_spec.material_of("screw").youngs_modulus_GPa * 1e9
+    pieces = (
+        np.array([0.0, bench_spec.seat_fixed_end_mm, bench_spec.seat_floating_start_mm, bench_spec.screw.length_mm])
+        * 1e-3
+    )
     mids = 0.5 * (pieces[1:] + pieces[:-1])
-    A = section_area_m2(bench, "screw", mids)
+    A = section_area_m2(bench_spec, "screw", mids)
     return float(np.sum(np.diff(pieces) / (E * A)))
 
 
-def test_bar_tip_displacement_is_FL_over_EA(bench):
-    lay, system, d = _screw_block(bench)
+def test_bar_tip_displacement_is_FL_over_EA(bench_spec):
+    lay, system, d = _screw_block(bench_spec)
     K = system.K_bar[d[1:]][:, d[1:]]
     f = np.zeros(len(d) - 1)
     F = 1234.5
     f[-1] = F
     u = spla.spsolve(K.tocsc(), f)
-    expected = F * _screw_compliance(bench, lay.nodes_x_m["screw"])
+    expected = F * _screw_compliance(bench_spec, lay.nodes_x_m["screw"])
     assert u[-1] == pytest.approx(expected, rel=1e-10)
 
 
 @pytest.mark.parametrize("profile", ["uniform", "linear"])
-def test_free_thermal_elongation_is_alpha_dT_L(bench, profile):
-    lay, system, d = _screw_block(bench)
+def test_free_thermal_elongation_is_alpha_dT_L(bench_spec, profile):
+    lay, system, d = _screw_block(bench_spec)
     x = lay.nodes_x_m["screw"]
-    L = bench.screw.length_mm * 1e-3
+    L = bench_spec.screw.length_mm * 1e-3
     dT = np.zeros(len(system.dof))
     o = system.offsets["screw"]
     dT[o : o + len(x)] = 3.0 if profile == "uniform" else 3.0 * x / L
     f = system.thermal_load(dT)[d[1:]]
     u = spla.spsolve(system.K_bar[d[1:]][:, d[1:]].tocsc(), f)
-    alpha = bench.material_of("screw").thermal_expansion_per_K
+    alpha = bench_spec.material_of("screw").thermal_expansion_per_K
     expected = alpha * 3.0 * L * (1.0 if profile == "uniform" else 0.5)  # alpha * integral of dT
     assert u[-1] == pytest.approx(expected, rel=1e-10)
 
 
 @pytest.mark.parametrize("component", ["nut2", "screw"])
-def test_clamped_bar_force_is_alpha_E_A_dT(bench, component):
+def test_clamped_bar_force_is_alpha_E_A_dT(bench_spec, component):
     """Both ends held: N = -alpha E A dT for the prismatic nut 2; the stepped screw carries
     N = -alpha dT L / sum(L_i / (E A_i))."""
-    lay = beam.layout(bench)
-    system = build_system(bench, lay, hertz.ball_contact(bench))
+    lay = beam.layout(bench_spec)
+    system = build_system(bench_spec, lay, hertz.ball_contact(bench_spec))
     o, n = system.offsets[component], len(lay.nodes_x_m[component])
     inner = system.dof[o + 1 : o + n - 1]
     dT = np.zeros(len(system.dof))
@@ -112,20 +110,22 @@ def test_clamped_bar_force_is_alpha_E_A_dT(bench, component):
     u = np.zeros(len(system.dof))
     u[o + 1 : o + n - 1] = u_inner
     N = system.element_force_N(u, dT)[system.elem_component == component]
-    mat = bench.material_of(component)
+    mat = bench_spec.material_of(component)
     alpha, E = mat.thermal_expansion_per_K, mat.youngs_modulus_GPa * 1e9
     if component == "nut2":
-        A = math.pi / 4 * 1e-6 * (bench.nut2.outer_diameter_mm**2 - bench.nut2.bore_diameter_mm**2)
+        A = math.pi / 4 * 1e-6 * (bench_spec.nut2.outer_diameter_mm**2 - bench_spec.nut2.bore_diameter_mm**2)
         expected = -alpha * E * A * 2.0
     else:
-        expected = -alpha * 2.0 * bench.screw.length_mm * 1e-3 / _screw_compliance(bench, lay.nodes_x_m["screw"])
+        expected = (
+            -alpha * 2.0 * bench_spec.screw.length_mm * 1e-3 / _screw_compliance(bench_spec, lay.nodes_x_m["screw"])
+        )
     np.testing.assert_allclose(N, expected, rtol=1e-10)
 
 
 # ----------------------------------------------------------------------------- rigid double nut
 @pytest.fixture(scope="module")
-def rigid(bench):
-    return bench.with_value("beam.bodies", "rigid")
+def rigid(bench_spec):
+    return bench_spec.with_value("beam.bodies", "rigid")
 
 
 def _single_nut_stiffness_N_per_um(s):
@@ -185,8 +185,8 @@ def test_rigid_displacement_matches_closed_form_curve(rigid):
 @pytest.mark.parametrize("bodies", ["elastic", "rigid"])
 @pytest.mark.parametrize("thermal", [False, True])
 @pytest.mark.parametrize("angle", ["fixed", "varying"])
-def test_equilibrium_of_each_nut(bench, bodies, thermal, angle):
-    s = bench.with_value("beam.bodies", bodies).with_value("contact.contact_angle_model", angle)
+def test_equilibrium_of_each_nut(bench_spec, bodies, thermal, angle):
+    s = bench_spec.with_value("beam.bodies", bodies).with_value("contact.contact_angle_model", angle)
     s = s.with_value("beam.radial_thermal_growth", thermal)
     lay = beam.layout(s)
     T = uniform_T(s, lay, {"nut1": 1.5, "screw": 0.5}) if thermal else None
@@ -210,7 +210,7 @@ def test_equilibrium_of_each_nut(bench, bodies, thermal, angle):
 
 
 # ----------------------------------------------------------------------------- elastic trends
-def test_elastic_ball_loads_not_uniform_and_nut1_displaced_more(bench, bench_result):
+def test_elastic_ball_loads_not_uniform_and_nut1_displaced_more(bench_spec, bench_result):
     """Reference Figure 33 at -2.5 kN: the loads vary along each nut, nut 1 moves more than nut 2.
 
     Trend of this model at -2.5 kN: nut 1's loads are U-shaped along its balls (77.8 N mid, 81.1 N
@@ -224,7 +224,7 @@ def test_elastic_ball_loads_not_uniform_and_nut1_displaced_more(bench, bench_res
         assert Q.max() / Q.min() > 1.05
     u = r.node_displacement_um
     u1, u2 = np.abs(u["nut1"][k]).mean(), np.abs(u["nut2"][k]).mean()
-    lay = beam.layout(bench)
+    lay = beam.layout(bench_spec)
     rel = {n: (u[n][k][lay.ball_node[n]] - u["screw"][k][lay.ball_screw_node[n]]).mean() for n in ("nut1", "nut2")}
     log.info("at -2.5 kN: mean |u| nut1 %.3f um, nut2 %.3f um; relative to screw %s", u1, u2, rel)
     assert u1 > u2
@@ -233,16 +233,16 @@ def test_elastic_ball_loads_not_uniform_and_nut1_displaced_more(bench, bench_res
     assert r.ball_normal_load_N["nut1"][k].mean() > r.ball_normal_load_N["nut2"][k].mean()
 
 
-def test_elastic_is_softer_than_rigid(bench, bench_result):
-    rigid = beam.solve(bench.with_value("beam.bodies", "rigid"))
+def test_elastic_is_softer_than_rigid(bench_spec, bench_result):
+    rigid = beam.solve(bench_spec.with_value("beam.bodies", "rigid"))
     assert np.all(bench_result.tangent_N_per_um < rigid.tangent_N_per_um)
     assert np.all(np.diff(bench_result.displacement_um) < 0)
 
 
 # ----------------------------------------------------------------------------- thermal
-def test_uniform_temperature_rise_is_stress_free(bench, bench_result):
-    lay = beam.layout(bench)
-    r = beam.solve(bench, uniform_T(bench, lay, {c: 5.0 for c in lay.components}), lay)
+def test_uniform_temperature_rise_is_stress_free(bench_spec, bench_result):
+    lay = beam.layout(bench_spec)
+    r = beam.solve(bench_spec, uniform_T(bench_spec, lay, {c: 5.0 for c in lay.components}), lay)
     for nut in ("nut1", "nut2"):
         assert r.preload_N[nut]["after"] == pytest.approx(r.preload_N[nut]["before"], rel=1e-9)
     np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-7)
@@ -252,7 +252,7 @@ def _preload_change_N(r):
     return {n: r.preload_N[n]["after"] - r.preload_N[n]["before"] for n in ("nut1", "nut2")}
 
 
-def test_warmer_nut1_changes_preload(bench, capsys):
+def test_warmer_nut1_changes_preload(bench_spec, capsys):
     """Nut 1 warmer than nut 2 (and screw) by 1 K, with and without radial growth.
 
     Reference section 6.3 describes the warmer nut losing contact and the other nut carrying the
@@ -264,10 +264,10 @@ def test_warmer_nut1_changes_preload(bench, capsys):
     d lambda / dF_p of the reference state.  Radial growth takes part of that back (nut 1's
     raceway grows away from its balls), but on this geometry the axial path wins.
     """
-    lay = beam.layout(bench)
-    T = uniform_T(bench, lay, {"nut1": 1.0})
-    r = beam.solve(bench, T, lay)
-    rr = beam.solve(bench, T, lay, radial_factor=1.0)
+    lay = beam.layout(bench_spec)
+    T = uniform_T(bench_spec, lay, {"nut1": 1.0})
+    r = beam.solve(bench_spec, T, lay)
+    rr = beam.solve(bench_spec, T, lay, radial_factor=1.0)
     dP, dPr = _preload_change_N(r), _preload_change_N(rr)
     with capsys.disabled():
         print(
@@ -279,14 +279,14 @@ def test_warmer_nut1_changes_preload(bench, capsys):
         assert d["nut1"] > 0 and d["nut2"] > 0
         assert d["nut1"] == pytest.approx(d["nut2"], rel=1e-9)
     assert dPr["nut1"] < dP["nut1"]
-    lo, hi = beam.solve(bench.with_preload(4190.0)), beam.solve(bench.with_preload(4210.0))
+    lo, hi = beam.solve(bench_spec.with_preload(4190.0)), beam.solve(bench_spec.with_preload(4210.0))
     dlam_dF_um = (hi.misfit_um - lo.misfit_um) / 20.0
-    alpha = bench.material_of("nut1").thermal_expansion_per_K
-    arm_um = (bench.nut1.x_end_mm - lay.ball_x_m["nut1"].mean() * 1e3) * 1e3
+    alpha = bench_spec.material_of("nut1").thermal_expansion_per_K
+    arm_um = (bench_spec.nut1.x_end_mm - lay.ball_x_m["nut1"].mean() * 1e3) * 1e3
     assert dP["nut1"] == pytest.approx(alpha * 1.0 * arm_um / dlam_dF_um, rel=0.05)
     # radial part: an approach offset delta_r on nut 1's balls alone acts, for a nearly symmetric
     # pair, as half of it on both nuts, i.e. a misfit change delta_r / c
-    system = build_system(bench, lay, hertz.ball_contact(bench))
+    system = build_system(bench_spec, lay, hertz.ball_contact(bench_spec))
     dT = np.zeros(len(system.dof))
     o = system.offsets["nut1"]
     dT[o : o + len(lay.nodes_x_m["nut1"])] = 1.0
@@ -298,58 +298,62 @@ def test_warmer_nut1_changes_preload(bench, capsys):
 
 
 # ----------------------------------------------------------------------------- radial growth
-def _groove_centres(bench, dT_s, dT_n):
+def _groove_centres(bench_spec, dT_s, dT_n):
     """Screw and nut groove curvature centres (r, x) [m] of one ball after free growth.
 
     Section through the ball centre B = (R_p, 0): the screw groove's centre sits at
     B + (r_s - D/2) n, the nut's at B - (r_n - D/2) n, n = (cos a, sin a).  Each body scales about
     the axis (r) and the ball's section (x) by 1 + alpha dT."""
-    a = math.radians(bench.contact.contact_angle_deg)
-    D = bench.balls.diameter_mm * 1e-3
-    Rp = 0.5e-3 * bench.screw.pitch_diameter_mm
-    rs, rn = bench.contact.screw_conformity * D, bench.contact.nut_conformity * D
-    al = bench.material_of("screw").thermal_expansion_per_K
+    a = math.radians(bench_spec.contact.contact_angle_deg)
+    D = bench_spec.balls.diameter_mm * 1e-3
+    Rp = 0.5e-3 * bench_spec.screw.pitch_diameter_mm
+    rs, rn = bench_spec.contact.screw_conformity * D, bench_spec.contact.nut_conformity * D
+    al = bench_spec.material_of("screw").thermal_expansion_per_K
     n = np.array([math.cos(a), math.sin(a)])
     B = np.array([Rp, 0.0])
     return (1 + al * dT_s) * (B + (rs - 0.5 * D) * n), (1 + al * dT_n) * (B - (rn - 0.5 * D) * n)
 
 
-def test_radial_growth_turns_the_contact_line_little(bench, capsys):
+def test_radial_growth_turns_the_contact_line_little(bench_spec, capsys):
     """The contact-angle change a warmer nut causes with no axial motion: the line between the
     groove centres turns by about alpha dT R_p sin(a) / A_0 per kelvin (the fixed-angle model drops
     it; ``contact_angle_model = "varying"`` follows it)."""
-    Cs0, Cn0 = _groove_centres(bench, 0.0, 0.0)
-    Cs1, Cn1 = _groove_centres(bench, 0.0, 1.0)
+    Cs0, Cn0 = _groove_centres(bench_spec, 0.0, 0.0)
+    Cs1, Cn1 = _groove_centres(bench_spec, 0.0, 1.0)
     ang = [math.atan2(*(Cs - Cn)[::-1]) for Cs, Cn in ((Cs0, Cn0), (Cs1, Cn1))]
     d_alpha = ang[1] - ang[0]
-    a = math.radians(bench.contact.contact_angle_deg)
-    A0 = (bench.contact.screw_conformity + bench.contact.nut_conformity - 1.0) * bench.balls.diameter_mm * 1e-3
-    estimate = 11.5e-6 * 0.5e-3 * bench.screw.pitch_diameter_mm * math.sin(a) / A0
+    a = math.radians(bench_spec.contact.contact_angle_deg)
+    A0 = (
+        (bench_spec.contact.screw_conformity + bench_spec.contact.nut_conformity - 1.0)
+        * bench_spec.balls.diameter_mm
+        * 1e-3
+    )
+    estimate = 11.5e-6 * 0.5e-3 * bench_spec.screw.pitch_diameter_mm * math.sin(a) / A0
     with capsys.disabled():
         print(f"\nnut +1 K: contact line turns by {d_alpha:.3e} rad")
     assert d_alpha > 0  # the nut groove grows outward: the line turns toward the axis direction
     assert d_alpha == pytest.approx(estimate, rel=0.02)
 
 
-def _groove_interference_m(bench, dT_s, dT_n, dT_b):
+def _groove_interference_m(bench_spec, dT_s, dT_n, dT_b):
     """Exact interference change of one ball from the groove geometry scaled by free growth:
     the centres of :func:`_groove_centres` (unloaded distance A_0 = r_s + r_n - D), each groove
     radius grown with its body, the ball diameter with its own rise."""
-    D = bench.balls.diameter_mm * 1e-3
-    rs, rn = bench.contact.screw_conformity * D, bench.contact.nut_conformity * D
-    al = bench.material_of("screw").thermal_expansion_per_K
+    D = bench_spec.balls.diameter_mm * 1e-3
+    rs, rn = bench_spec.contact.screw_conformity * D, bench_spec.contact.nut_conformity * D
+    al = bench_spec.material_of("screw").thermal_expansion_per_K
     gs, gn, gb = 1 + al * dT_s, 1 + al * dT_n, 1 + al * dT_b
-    Cs, Cn = _groove_centres(bench, 0.0, 0.0)
-    Cs1, Cn1 = _groove_centres(bench, dT_s, dT_n)
+    Cs, Cn = _groove_centres(bench_spec, 0.0, 0.0)
+    Cs1, Cn1 = _groove_centres(bench_spec, dT_s, dT_n)
     before = np.linalg.norm(Cs - Cn) - (rs + rn - D)
     after = np.linalg.norm(Cs1 - Cn1) - (gs * rs + gn * rn - gb * D)
     return after - before
 
 
 @pytest.mark.parametrize("dT_s, dT_n", [(0.0, 1.0), (1.0, 0.0), (0.7, 1.9), (3.0, 3.0)])
-def test_radial_approach_matches_exact_groove_geometry(bench, dT_s, dT_n):
-    lay = beam.layout(bench)
-    system = build_system(bench, lay, hertz.ball_contact(bench))
+def test_radial_approach_matches_exact_groove_geometry(bench_spec, dT_s, dT_n):
+    lay = beam.layout(bench_spec)
+    system = build_system(bench_spec, lay, hertz.ball_contact(bench_spec))
     dT = np.zeros(len(system.dof))
     o = system.offsets["screw"]
     dT[o : o + len(lay.nodes_x_m["screw"])] = dT_s
@@ -357,7 +361,7 @@ def test_radial_approach_matches_exact_groove_geometry(bench, dT_s, dT_n):
         o = system.offsets[nut]
         dT[o : o + len(lay.nodes_x_m[nut])] = dT_n
     got = system.radial_approach_m(dT)
-    exact = _groove_interference_m(bench, dT_s, dT_n, 0.5 * (dT_s + dT_n))
+    exact = _groove_interference_m(bench_spec, dT_s, dT_n, 0.5 * (dT_s + dT_n))
     # the linearisation drops the turn of the centre line (the contact-angle change),
     # |dC_perp|^2 / (2 A_0) with dC_perp ~ alpha dT R_p sin a: 1.7e-4 of the result at 1 K
     scale = 11.5e-6 * 20e-3 * max(abs(dT_s), abs(dT_n))
@@ -370,8 +374,8 @@ def test_radial_approach_matches_exact_groove_geometry(bench, dT_s, dT_n):
 
 # ----------------------------------------------------------------------------- varying contact angle
 @pytest.fixture(scope="module")
-def varying(bench):
-    return bench.with_value("contact.contact_angle_model", "varying")
+def varying(bench_spec):
+    return bench_spec.with_value("contact.contact_angle_model", "varying")
 
 
 @pytest.mark.parametrize("grown", [False, True])
@@ -421,7 +425,7 @@ def test_varying_angle_rigid_preload_matches_harris_thrust_relation(varying):
     assert math.degrees(a - a0) > 0.1  # the preload steepens the contact by a measurable angle
 
 
-def test_varying_angle_stiffens_the_curve_slightly(bench, varying, bench_result):
+def test_varying_angle_stiffens_the_curve_slightly(bench_spec, varying, bench_result):
     """The angle steepens under load (Harris), so the pair is a little stiffer than at a fixed
     angle: measured +1.3 % secant at -3 kN on the reference bench (1193.9 against 1178.3 N/um)."""
     rv = beam.solve(varying)
@@ -429,7 +433,7 @@ def test_varying_angle_stiffens_the_curve_slightly(bench, varying, bench_result)
     assert np.all(ratio > 1.0) and np.all(ratio < 1.03)
 
 
-def test_varying_angle_and_radial_growth_split_the_normal_forces_as_section_6_3(bench, varying, capsys):
+def test_varying_angle_and_radial_growth_split_the_normal_forces_as_section_6_3(bench_spec, varying, capsys):
     """Reference section 6.3: the warmer nut loses contact, the other carries the higher normal
     forces; a warmer nut 2 the other way round.  With radial growth and the varying contact angle
     the warmer nut's groove grows away from its balls and its contact steepens, so at equal axial
@@ -457,11 +461,11 @@ def test_varying_angle_and_radial_growth_split_the_normal_forces_as_section_6_3(
     assert abs(r0.ball_normal_load_N["nut2"][0].sum() - r0.ball_normal_load_N["nut1"][0].sum()) < 0.05 * split["nut1"]
 
 
-def test_radial_growth_leaves_a_uniform_rise_stress_free(bench, bench_result):
-    lay = beam.layout(bench)
+def test_radial_growth_leaves_a_uniform_rise_stress_free(bench_spec, bench_result):
+    lay = beam.layout(bench_spec)
     r = beam.solve(
-        bench.with_value("beam.radial_thermal_growth", True),
-        uniform_T(bench, lay, {c: 5.0 for c in lay.components}),
+        bench_spec.with_value("beam.radial_thermal_growth", True),
+        uniform_T(bench_spec, lay, {c: 5.0 for c in lay.components}),
         lay,
     )
     for nut in ("nut1", "nut2"):
@@ -469,21 +473,21 @@ def test_radial_growth_leaves_a_uniform_rise_stress_free(bench, bench_result):
     np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-7)
 
 
-def test_radial_growth_switch_and_factor_agree(bench):
+def test_radial_growth_switch_and_factor_agree(bench_spec):
     """``beam.radial_thermal_growth = true`` is radial_factor 1; the change is linear in the factor
     for a small field (the contact law is smooth at the preload)."""
-    lay = beam.layout(bench)
-    T = uniform_T(bench, lay, {"screw": 0.2, "nut1": 0.5, "nut2": 0.3, "spacer": 0.4})
-    on = beam.solve(bench.with_value("beam.radial_thermal_growth", True), T, lay)
-    one = beam.solve(bench, T, lay, radial_factor=1.0)
+    lay = beam.layout(bench_spec)
+    T = uniform_T(bench_spec, lay, {"screw": 0.2, "nut1": 0.5, "nut2": 0.3, "spacer": 0.4})
+    on = beam.solve(bench_spec.with_value("beam.radial_thermal_growth", True), T, lay)
+    one = beam.solve(bench_spec, T, lay, radial_factor=1.0)
     assert on.preload_N["nut1"]["after"] == pytest.approx(one.preload_N["nut1"]["after"], rel=1e-12)
-    P = [beam.solve(bench, T, lay, radial_factor=f).preload_N["nut1"]["after"] for f in (0.0, 1.0, 2.0)]
+    P = [beam.solve(bench_spec, T, lay, radial_factor=f).preload_N["nut1"]["after"] for f in (0.0, 1.0, 2.0)]
     assert P[2] - P[1] == pytest.approx(P[1] - P[0], rel=0.02)
     with pytest.raises(beam.BeamInputError, match="radial_factor"):
-        beam.solve(bench, T, lay, radial_factor=float("nan"))
+        beam.solve(bench_spec, T, lay, radial_factor=float("nan"))
 
 
-def test_zero_load_shift_sign_follows_the_sensor_side(bench, capsys):
+def test_zero_load_shift_sign_follows_the_sensor_side(bench_spec, capsys):
     """Reference section 6.3 reports the curve shifted toward compression for a warmer nut 1 and
     toward tension for a warmer nut 2.  In this model the sign is set by where the sensor reads
     nut 1: the nut body between the sensor and its ball zone grows with nut 1's temperature.
@@ -492,7 +496,7 @@ def test_zero_load_shift_sign_follows_the_sensor_side(bench, capsys):
     reference's directions."""
     shifts = {}
     for x in (428.0, 500.0):
-        s = bench.with_value("sensors.displacement.nut_x_mm", x).with_value("sensors.displacement.screw_x_mm", x)
+        s = bench_spec.with_value("sensors.displacement.nut_x_mm", x).with_value("sensors.displacement.screw_x_mm", x)
         lay = beam.layout(s)
         shifts[x] = [beam.solve(s, uniform_T(s, lay, {n: 1.0}), lay).displacement_um[0] for n in ("nut1", "nut2")]
     with capsys.disabled():
@@ -504,13 +508,13 @@ def test_zero_load_shift_sign_follows_the_sensor_side(bench, capsys):
     assert shifts[500.0][0] > 0 and shifts[500.0][1] < 0
     # the difference between the two sensor places is nut 1's growth between them, less the
     # change of the preload's elastic compression of the body there (a few percent)
-    alpha = bench.material_of("nut1").thermal_expansion_per_K
+    alpha = bench_spec.material_of("nut1").thermal_expansion_per_K
     assert shifts[500.0][0] - shifts[428.0][0] == pytest.approx(alpha * 72e-3 * 1e6, rel=0.1)
 
 
-def test_warmer_screw_lowers_preload(bench):
-    lay = beam.layout(bench)
-    r = beam.solve(bench, uniform_T(bench, lay, {"screw": 1.0}), lay)
+def test_warmer_screw_lowers_preload(bench_spec):
+    lay = beam.layout(bench_spec)
+    r = beam.solve(bench_spec, uniform_T(bench_spec, lay, {"screw": 1.0}), lay)
     assert r.preload_N["nut1"]["after"] < r.preload_N["nut1"]["before"]
 
 
@@ -522,9 +526,9 @@ def test_warmer_screw_lowers_preload(bench):
         ({"beam.max_newton_iterations": 3, "loads.force_N": (0.0, -1e6)}, "load step 1"),
     ],
 )
-def test_failed_solve_returns_no_numbers(bench, changes, step):
+def test_failed_solve_returns_no_numbers(bench_spec, changes, step):
     # fewer Newton iterations than the spec allows (>= 3): built without validation, to force a failure
-    s = dataclasses.replace(bench, beam=dataclasses.replace(bench.beam, max_newton_iterations=1))
+    s = dataclasses.replace(bench_spec, beam=dataclasses.replace(bench_spec.beam, max_newton_iterations=1))
     for k, v in changes.items():
         section, name = k.split(".")
         s = dataclasses.replace(s, **{section: dataclasses.replace(getattr(s, section), **{name: v})})
@@ -545,37 +549,37 @@ def test_failed_solve_returns_no_numbers(bench, changes, step):
         ({"screw": "hot"}, None),
     ],
 )
-def test_bad_temperatures_raise(bench, temps, match):
+def test_bad_temperatures_raise(bench_spec, temps, match):
     with pytest.raises(ValueError, match=match):
-        beam.solve(bench, temps)
+        beam.solve(bench_spec, temps)
 
 
-def test_input_unchanged(bench):
-    lay = beam.layout(bench)
-    T = uniform_T(bench, lay, {"nut1": 1.0})
+def test_input_unchanged(bench_spec):
+    lay = beam.layout(bench_spec)
+    T = uniform_T(bench_spec, lay, {"nut1": 1.0})
     copy = {k: v.copy() for k, v in T.items()}
-    beam.solve(bench, T, lay)
+    beam.solve(bench_spec, T, lay)
     for k in T:
         np.testing.assert_array_equal(T[k], copy[k])
 
 
 # ----------------------------------------------------------------------------- csv
-def test_csv_writers_columns_and_values(tmp_path, bench, bench_result):
-    lay = beam.layout(bench)
-    thermal = beam.solve(bench, uniform_T(bench, lay, {"nut1": 1.0}), lay)
+def test_csv_writers_columns_and_values(tmp_path, bench_spec, bench_result):
+    lay = beam.layout(bench_spec)
+    thermal = beam.solve(bench_spec, uniform_T(bench_spec, lay, {"nut1": 1.0}), lay)
     results = {"isothermal": bench_result, "thermal": thermal}
     p1 = write_load_displacement_csv(tmp_path / "load_displacement.csv", results)
     p2 = write_stiffness_csv(tmp_path / "stiffness.csv", results)
     p3 = write_ball_loads_csv(tmp_path / "ball_loads.csv", results)
     rows = list(csv.DictReader(p1.open()))
     assert list(rows[0]) == ["case", "force_N", "displacement_um", "displacement_ball_centre_um"]
-    assert len(rows) == 2 * len(bench.loads.force_N)
+    assert len(rows) == 2 * len(bench_spec.loads.force_N)
     assert float(rows[3]["displacement_um"]) == pytest.approx(bench_result.displacement_um[3], rel=1e-15)
     rows = list(csv.DictReader(p2.open()))
     assert list(rows[0]) == ["case", "force_N", "displacement_um", "secant_N_per_um", "tangent_N_per_um"]
     rows = list(csv.DictReader(p3.open()))
     assert list(rows[0]) == ["case", "force_N", "nut", "ball", "x_mm", "normal_load_N", "axial_load_N"]
-    assert len(rows) == 2 * len(bench.loads.force_N) * 208
+    assert len(rows) == 2 * len(bench_spec.loads.force_N) * 208
     with pytest.raises(beam.BeamInputError, match="case"):
         write_stiffness_csv(tmp_path / "x.csv", {"hot": thermal})
 
@@ -591,12 +595,12 @@ def test_examples_solve(example):
         assert r.preload_N["nut1"]["after"] == pytest.approx(r.preload_N["nut2"]["after"], rel=1e-9)
 
 
-def test_step_halving_reaches_the_same_state(bench):
+def test_step_halving_reaches_the_same_state(bench_spec):
     """A thermal load too large for one Newton solve of 3 iterations is halved; the elastic state
     does not depend on the path, so it equals the state reached in one step with more iterations."""
-    lay = beam.layout(bench)
-    T = uniform_T(bench, lay, {"nut1": 40.0, "nut2": 25.0, "spacer": 30.0, "screw": 10.0})
-    one = bench.with_value("beam.thermal_increments", 1).with_value("loads.force_N", [0.0, -2000.0])
+    lay = beam.layout(bench_spec)
+    T = uniform_T(bench_spec, lay, {"nut1": 40.0, "nut2": 25.0, "spacer": 30.0, "screw": 10.0})
+    one = bench_spec.with_value("beam.thermal_increments", 1).with_value("loads.force_N", [0.0, -2000.0])
     halved = beam.solve(one.with_value("beam.max_newton_iterations", 3), T, lay)
     direct = beam.solve(one.with_value("beam.max_newton_iterations", 20), T, lay)
     assert halved.converged and direct.converged
@@ -605,11 +609,11 @@ def test_step_halving_reaches_the_same_state(bench):
     np.testing.assert_allclose(halved.displacement_um, direct.displacement_um, rtol=1e-8)
 
 
-def test_bearing_spring_translates_the_screw_only(bench, bench_result):
+def test_bearing_spring_translates_the_screw_only(bench_spec, bench_result):
     """An axial spring k_b at x = 0 carries the whole load: the screw end moves F / k_b, and the
     nut-to-screw reading is unchanged (the spring is in series with everything it measures)."""
     k_b = 400.0  # N/um
-    r = beam.solve(bench.with_value("beam.fixed_bearing_stiffness_N_per_um", k_b))
+    r = beam.solve(bench_spec.with_value("beam.fixed_bearing_stiffness_N_per_um", k_b))
     assert r.converged
     np.testing.assert_allclose(r.node_displacement_um["screw"][:, 0], r.force_N / k_b, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(r.displacement_um, bench_result.displacement_um, rtol=1e-7, atol=1e-9)

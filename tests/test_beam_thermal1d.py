@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import beam
-from ballscrew import spec
 from beam.network1d import Bar, Face, LineSource, Link, PointSource, linear_operator, solve_network, unit_responses
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 k, R, T_AIR = 46.0, 0.01, 20.0
 A, P = math.pi * R**2, 2 * math.pi * R
 
@@ -167,14 +164,9 @@ def test_unknown_source_power_raises():
         u.field({"nope": 1.0}, T_AIR)
 
 
-@pytest.fixture(scope="module")
-def bench():
-    return spec.load(EXAMPLES / "reference_bench.toml")
-
-
 @pytest.mark.parametrize("pad_W", [0.0, 20.0])
-def test_bench_heat_balance_and_fields(bench, pad_W):
-    s = bench.with_value("operation.heat_pad_W", pad_W)
+def test_bench_heat_balance_and_fields(bench_spec, pad_W):
+    s = bench_spec.with_value("operation.heat_pad_W", pad_W)
     lay = beam.layout(s)
     r = beam.thermal1d.solve(s, lay)
     assert r.converged
@@ -201,9 +193,9 @@ def test_bench_heat_balance_and_fields(bench, pad_W):
     assert res.converged
 
 
-def test_heat_pad_warms_nut1_above_nut2(bench):
+def test_heat_pad_warms_nut1_above_nut2(bench_spec):
     """Reference section 6.2, Figure 36: with the heat mat on the table, nut 1 is the warmest part."""
-    s = bench.with_value("operation.heat_pad_W", 20.0)
+    s = bench_spec.with_value("operation.heat_pad_W", 20.0)
     r = beam.thermal1d.solve(s)
     assert r.fields["nut1"][1].mean() > r.fields["nut2"][1].mean()
     assert r.fields["nut1"][1].mean() > r.fields["screw"][1].mean()
@@ -217,14 +209,14 @@ def test_heat_pad_warms_nut1_above_nut2(bench):
         ({"ambient_offset_K": float("nan")}, "ambient_offset_K"),
     ],
 )
-def test_bad_effect_parameters_raise(bench, kw, match):
+def test_bad_effect_parameters_raise(bench_spec, kw, match):
     with pytest.raises(beam.BeamInputError, match=match):
-        beam.thermal1d.solve(bench, **kw)
+        beam.thermal1d.solve(bench_spec, **kw)
 
 
-def test_convection_factor_scales_temperature_rise(bench):
+def test_convection_factor_scales_temperature_rise(bench_spec):
     """Weaker convection leaves the nuts warmer; the heat balance holds either way."""
-    lo = beam.thermal1d.solve(bench, convection_factor=0.5)
-    hi = beam.thermal1d.solve(bench, convection_factor=2.0)
+    lo = beam.thermal1d.solve(bench_spec, convection_factor=0.5)
+    hi = beam.thermal1d.solve(bench_spec, convection_factor=2.0)
     assert lo.fields["nut1"][1].mean() > hi.fields["nut1"][1].mean()
     assert lo.heat_balance["relative_mismatch"] < 1e-9 and hi.heat_balance["relative_mismatch"] < 1e-9

@@ -8,36 +8,25 @@ share only the spec, the convection correlations and the friction-heat formula.
 from __future__ import annotations
 
 import logging
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import beam
-from ballscrew import spec
 
 pytest.importorskip("gmsh")
 pytest.importorskip("cadquery")
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 log = logging.getLogger(__name__)
 
 
-@pytest.fixture(scope="module")
-def bench_mesh():
-    from fem3d.mesh_spec import mesh_spec
-
-    s = spec.load(EXAMPLES / "reference_bench.toml")
-    return s, mesh_spec(s)
-
-
 @pytest.mark.parametrize("pad_W", [0.0, 20.0])
-def test_1d_agrees_with_3d_and_reduce_at_the_nuts(bench_mesh, pad_W, capsys):
+def test_1d_agrees_with_3d_and_reduce_at_the_nuts(bench_spec, bench_mesh, pad_W, capsys):
     import reduce
     from fem3d import thermal
     from fem3d.problem import problem_from_spec
 
-    base, mesh = bench_mesh
+    base, mesh = bench_spec, bench_mesh
     s = base.with_value("operation.heat_pad_W", pad_W)
     lay = beam.layout(s)
     res3 = thermal.solve(mesh, problem_from_spec(s, mesh))

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ballscrew import spec as spec_mod
 from ballscrew.gap.blindtest import judge
 from ballscrew.gap.diagnose import diagnose
 from ballscrew.gap.measurements import Campaign, TemperatureTable, load_campaign
@@ -22,11 +21,6 @@ from ballscrew.gap.synth import default_tests, synthesize, write_synth
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "examples" / "reference_bench.toml"
 SUBSET = ("table_heat", "ambient_offset", "convection", "sensor_offset", "sensor_position", "fixture_growth")
-
-
-@pytest.fixture(scope="module")
-def bench():
-    return spec_mod.load(SPEC)
 
 
 @pytest.mark.parametrize(
@@ -38,9 +32,9 @@ def bench():
         (None, 15),
     ],
 )
-def test_hidden_effect_is_found(bench, tmp_path, effects, seed):
-    write_synth(tmp_path / "m", synthesize(bench, effects, seed=seed, backend="1d"))
-    d = diagnose(bench, load_campaign(tmp_path / "m", bench), backend="1d", effect_ids=SUBSET, heldout=False)
+def test_hidden_effect_is_found(bench_spec, tmp_path, effects, seed):
+    write_synth(tmp_path / "m", synthesize(bench_spec, effects, seed=seed, backend="1d"))
+    d = diagnose(bench_spec, load_campaign(tmp_path / "m", bench_spec), backend="1d", effect_ids=SUBSET, heldout=False)
     truth = next(iter(effects)) if effects else "none"
     assert judge(truth, d.verdict, d.best)[0], (d.verdict, d.best, [(r.effect, r.delta_bic) for r in d.ranking[:3]])
     if effects:
@@ -53,32 +47,34 @@ def test_hidden_effect_is_found(bench, tmp_path, effects, seed):
         assert d.ranking[0].delta_bic < 6
 
 
-def test_a_fit_at_a_bound_is_reported_as_such(bench, tmp_path):
+def test_a_fit_at_a_bound_is_reported_as_such(bench_spec, tmp_path):
     """Every Pt100 reads 8 K high: an ambient offset would need 8 K, beyond its +-5 K range.  The
     verdict does not name it; the report says it would need more than its physical range."""
-    c = synthesize(bench, None, seed=4, backend="1d").campaign
+    c = synthesize(bench_spec, None, seed=4, backend="1d").campaign
     t = c.temperatures
     hot_T = TemperatureTable(t.test_id, t.sensor, t.component, t.x_mm, t.T_C + 8.0, t.std_C)
     hot = Campaign(c.tests, c.displacement, hot_T, c.friction_rpm, c.friction_torque_Nm)
-    d = diagnose(bench, hot, backend="1d", effect_ids=("ambient_offset", "sensor_offset", "convection"), heldout=False)
+    d = diagnose(
+        bench_spec, hot, backend="1d", effect_ids=("ambient_offset", "sensor_offset", "convection"), heldout=False
+    )
     assert "ambient_offset" not in d.best and d.row("ambient_offset").at_bound == ["offset_K"]
     assert any("ambient_offset would need more than its physical range" in n for n in d.notes)
     from ballscrew.gap.report import write_report
 
-    write_report(tmp_path / "r", d, hot, bench.name, plots=False)
+    write_report(tmp_path / "r", d, hot, bench_spec.name, plots=False)
     text = (tmp_path / "r" / "report.md").read_text()
     assert "would need more than its physical range" in text and "offset_K" in text
 
 
-def test_static_and_one_warm_test_with_temperatures_in_the_static_test_only(bench):
+def test_static_and_one_warm_test_with_temperatures_in_the_static_test_only(bench_spec):
     """A small bench campaign: a static and a warm curve, temperature readings in the static test
     only.  The verdict's parameters are inside their bounds or it says none fits within them, and
     the stage split says which tests it used."""
-    tests = default_tests(bench)[:2]
-    r = synthesize(bench, {"table_heat": {"power_W": 5.0}}, seed=8, backend="1d", tests=tests,
+    tests = default_tests(bench_spec)[:2]
+    r = synthesize(bench_spec, {"table_heat": {"power_W": 5.0}}, seed=8, backend="1d", tests=tests,
                    temperature_tests=["static"])  # fmt: skip
     assert set(r.campaign.temperatures.test_id) == {"static"}
-    d = diagnose(bench, r.campaign, backend="1d", heldout=False)
+    d = diagnose(bench_spec, r.campaign, backend="1d", heldout=False)
     if d.verdict == "effect":
         for e in d.best:
             assert not d.row(e).at_bound
@@ -89,10 +85,10 @@ def test_static_and_one_warm_test_with_temperatures_in_the_static_test_only(benc
     assert share["tests"] == ["static"] and "1 of 2 tests" in share["note"]
 
 
-def test_stage_split_without_any_temperature_reading_says_so(bench):
-    r = synthesize(bench, {"sensor_offset": {"offset_um": 0.5}}, seed=9, backend="1d",
-                   tests=default_tests(bench)[:2], temperature_tests=[])  # fmt: skip
-    d = diagnose(bench, r.campaign, backend="1d", effect_ids=("sensor_offset", "preload_error"), heldout=False)
+def test_stage_split_without_any_temperature_reading_says_so(bench_spec):
+    r = synthesize(bench_spec, {"sensor_offset": {"offset_um": 0.5}}, seed=9, backend="1d",
+                   tests=default_tests(bench_spec)[:2], temperature_tests=[])  # fmt: skip
+    d = diagnose(bench_spec, r.campaign, backend="1d", effect_ids=("sensor_offset", "preload_error"), heldout=False)
     assert (
         d.where["stage_share"]["thermal"] is None
         and "no test has temperature readings" in d.where["stage_share"]["note"]
@@ -135,9 +131,9 @@ def test_cli_synth_then_diagnose(tmp_path, capsys):
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 
-def test_second_example_without_table(tmp_path):
+def test_second_example_without_table(spec_32x5, tmp_path):
     """The 32x5 example has no table (no heat-mat test): the campaign and diagnosis adapt."""
-    s = spec_mod.load(ROOT / "examples" / "ballscrew_32x5.toml")
+    s = spec_32x5
     r = synthesize(s, {"contact_conductance": {"factor": 0.4}}, seed=4, backend="1d")
     assert [t.id for t in r.campaign.tests if t.heat_pad_W > 0] == []
     write_synth(tmp_path / "m", r)
@@ -146,12 +142,12 @@ def test_second_example_without_table(tmp_path):
     assert judge("contact_conductance", d.verdict, d.best)[0]
 
 
-def test_null_campaign_through_the_public_pipeline_is_not_an_alarm(bench, tmp_path):
+def test_null_campaign_through_the_public_pipeline_is_not_an_alarm(bench_spec, tmp_path):
     """The regression of the old diagnosis: a campaign made by ``ballscrew.run`` per test on the
     spec's own mesh (nothing changed but the nuisance jitter and the noise), the Pt100s read at
     their surface points (the table's under the heat mat), diagnosed on the 3D backend: not an
     alarm.  (The old model compared every sensor with its section mean and said 'unexplained'.)"""
-    r = synthesize(bench, None, seed=21, truth="spec")
-    d = diagnose(bench, r.campaign, backend="3d", effect_ids=SUBSET, heldout=False)
+    r = synthesize(bench_spec, None, seed=21, truth="spec")
+    d = diagnose(bench_spec, r.campaign, backend="3d", effect_ids=SUBSET, heldout=False)
     assert d.verdict == "none", (d.verdict, d.best, d.chi2_before, d.noise_level, d.notes)
     assert np.isfinite(d.chi2_before) and d.chi2_before < d.noise_level["chi2_noise_limit"]

@@ -7,13 +7,11 @@ through the public stages, a direct solve, or a closed form.
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import beam
-from ballscrew import spec as spec_mod
 from ballscrew.errors import InputError
 from ballscrew.gap import effects as fx
 from ballscrew.gap.forward import ForwardModel
@@ -21,34 +19,20 @@ from ballscrew.gap.synth import default_tests, design_campaign
 from ballscrew.gap.thermal import operator_grid
 from ballscrew.physics.friction import SOURCE_NAMES, heat_sources_W
 
-ROOT = Path(__file__).resolve().parents[1]
+
+@pytest.fixture(scope="module")
+def camp(bench_spec):
+    return design_campaign(bench_spec, tests=default_tests(bench_spec)[:2])  # static and one speed
 
 
 @pytest.fixture(scope="module")
-def bench():
-    return spec_mod.load(ROOT / "examples" / "reference_bench.toml")
+def m1(bench_spec, camp):
+    return ForwardModel(bench_spec, camp, "1d")
 
 
 @pytest.fixture(scope="module")
-def camp(bench):
-    return design_campaign(bench, tests=default_tests(bench)[:2])  # static and one speed
-
-
-@pytest.fixture(scope="module")
-def m1(bench, camp):
-    return ForwardModel(bench, camp, "1d")
-
-
-@pytest.fixture(scope="module")
-def coarse_mesh(bench):
-    from fem3d.mesh import mesh_spec
-
-    return mesh_spec(bench, size_mm=16.0, nut_size_mm=7.0)
-
-
-@pytest.fixture(scope="module")
-def m3(bench, camp, coarse_mesh):
-    return ForwardModel(bench, camp, "3d", mesh=coarse_mesh)
+def m3(bench_spec, camp, coarse_bench_mesh):
+    return ForwardModel(bench_spec, camp, "3d", mesh=coarse_bench_mesh)
 
 
 def _test(camp, i=1):
@@ -64,14 +48,14 @@ def test_no_heat_means_ambient_everywhere(m1, m3, camp):
         assert all(np.allclose(T, static.ambient_C, atol=1e-10) for T in temps.beam.values())
 
 
-def test_the_structural_stage_is_beam_solve(bench, m1, camp):
+def test_the_structural_stage_is_beam_solve(bench_spec, m1, camp):
     """With no heat the forward model's reading equals beam.solve of the test's spec, elastic and
     with rigid bodies, to 1e-9 um: the diagnosis has no twin of the beam model."""
     static = _test(camp, 0)
     eff = fx.effect_inputs(None)
     F = camp.displacement.force_N[camp.displacement.test_id == static.id]
     for bodies in ("elastic", "rigid"):
-        s = bench.with_value("beam.bodies", bodies)
+        s = bench_spec.with_value("beam.bodies", bodies)
         m = ForwardModel(s, camp, "1d")
         u, _ = m.structural(static, eff, m.temperatures(static, eff), F)
         s_t = m._specs[static.id].replace(loads=dataclasses.replace(s.loads, force_N=tuple(F)))
@@ -79,7 +63,7 @@ def test_the_structural_stage_is_beam_solve(bench, m1, camp):
         assert np.max(np.abs(u - ref.displacement_um)) < 1e-9, bodies
 
 
-def test_sensor_position_equals_moving_the_fixture_in_the_spec(bench, m1, camp):
+def test_sensor_position_equals_moving_the_fixture_in_the_spec(bench_spec, m1, camp):
     """sensor_position (+42 mm, onto the centre of nut 1's ball zone, a station of both layouts) by
     interpolating the solved screw, against the spec's screw_x_mm moved there through beam.solve's
     own reading: the same beam nodes, so equal to the Newton tolerance."""
@@ -88,14 +72,14 @@ def test_sensor_position_equals_moving_the_fixture_in_the_spec(bench, m1, camp):
     eff = fx.effect_inputs({"sensor_position": {"dx_mm": 42.0}})
     temps = m1.temperatures(t, eff)
     u, _ = m1.structural(t, eff, temps, F)
-    moved = bench.with_value("sensors.displacement.screw_x_mm", 470.0)
+    moved = bench_spec.with_value("sensors.displacement.screw_x_mm", 470.0)
     m = ForwardModel(moved, camp, "1d")
     u2, _ = m.structural(t, fx.effect_inputs(None), m.temperatures(t, fx.effect_inputs(None)), F)
-    assert beam.layout(moved).nodes_x_m["screw"].size == beam.layout(bench).nodes_x_m["screw"].size
+    assert beam.layout(moved).nodes_x_m["screw"].size == beam.layout(bench_spec).nodes_x_m["screw"].size
     assert np.max(np.abs(u - u2)) < 1e-9
 
 
-def test_fixture_growth_and_offset_shift_the_reading_by_closed_forms(m1, camp, bench):
+def test_fixture_growth_and_offset_shift_the_reading_by_closed_forms(m1, camp, bench_spec):
     """fixture_growth: -alpha L (T_table - T_ref); sensor_offset: + offset, at every load step."""
     t = _test(camp)
     F = camp.displacement.force_N[camp.displacement.test_id == t.id]
@@ -103,8 +87,8 @@ def test_fixture_growth_and_offset_shift_the_reading_by_closed_forms(m1, camp, b
     temps = m1.temperatures(t, base)
     u0, _ = m1.structural(t, base, temps, F)
     u1, _ = m1.structural(t, fx.effect_inputs({"fixture_growth": {"length_mm": 150.0}}), temps, F)
-    alpha = bench.material_of("screw").thermal_expansion_per_K
-    dT = temps.part_mean["table"] - bench.operation.ref_temperature_C
+    alpha = bench_spec.material_of("screw").thermal_expansion_per_K
+    dT = temps.part_mean["table"] - bench_spec.operation.ref_temperature_C
     assert dT > 1.0
     np.testing.assert_allclose(u1 - u0, -alpha * 0.150 * dT * 1e6, atol=1e-12)
     u2, _ = m1.structural(t, fx.effect_inputs({"sensor_offset": {"offset_um": 0.7}}), temps, F)
@@ -120,7 +104,7 @@ def test_fixture_growth_and_offset_shift_the_reading_by_closed_forms(m1, camp, b
         ({"heat_partition": {"nut_share": 0.3}}, "operation.heat_partition_nut", 0.3, 0.1),
     ],
 )
-def test_thermal_effects_equal_their_spec_fields(bench, camp, m1, effects, field, value, rtol):
+def test_thermal_effects_equal_their_spec_fields(bench_spec, camp, m1, effects, field, value, rtol):
     """An effect in the forward model equals the spec with the physical field changed (1D).  The
     operator factors solve their own state, so they agree to round-off; the source effects keep h
     frozen at the nominal state, so they agree to the secant's first-order error (6 % of the
@@ -128,7 +112,7 @@ def test_thermal_effects_equal_their_spec_fields(bench, camp, m1, effects, field
     exact at the state (:meth:`ForwardModel.linearised`)."""
     t = _test(camp)
     a = m1.temperatures(t, fx.effect_inputs(effects))
-    m = ForwardModel(bench.with_value(field, value), camp, "1d")
+    m = ForwardModel(bench_spec.with_value(field, value), camp, "1d")
     b = m.temperatures(t, fx.effect_inputs(None))
     base = m1.temperatures(t, fx.effect_inputs(None))
     change = max(np.max(np.abs(a.beam[c] - base.beam[c])) for c in a.beam)
@@ -139,7 +123,7 @@ def test_thermal_effects_equal_their_spec_fields(bench, camp, m1, effects, field
     assert max(np.max(np.abs(e.beam[c] - b.beam[c])) for c in e.beam) < 1e-6
 
 
-def test_3d_superposition_matches_a_direct_solve(bench, camp, m3, coarse_mesh):
+def test_3d_superposition_matches_a_direct_solve(bench_spec, camp, m3, coarse_bench_mesh):
     """The reduced unit responses superposed for 3 W of table heat against a full 3D solve of that
     problem (h iterated, not frozen) read through the same rows: within 3 % of the rise."""
     from fem3d.problem import problem_from_spec
@@ -149,7 +133,9 @@ def test_3d_superposition_matches_a_direct_solve(bench, camp, m3, coarse_mesh):
     eff = fx.effect_inputs({"table_heat": {"power_W": 3.0}})
     sup = m3.temperatures(t, eff)
     s_t = m3._specs[t.id]
-    res = solve(coarse_mesh, problem_from_spec(s_t, coarse_mesh, sources_W=heat_sources_W(s_t, table_heat_W=3.0)))
+    res = solve(
+        coarse_bench_mesh, problem_from_spec(s_t, coarse_bench_mesh, sources_W=heat_sources_W(s_t, table_heat_W=3.0))
+    )
     assert res.converged
     direct = m3.thermal_model._rows @ res.T_C
     rows = np.flatnonzero(camp.temperatures.test_id == t.id)
@@ -157,7 +143,7 @@ def test_3d_superposition_matches_a_direct_solve(bench, camp, m3, coarse_mesh):
                                rtol=0.03, atol=0.05)  # fmt: skip
 
 
-def test_3d_point_sensors_read_the_field_not_the_mean(bench, camp, m3):
+def test_3d_point_sensors_read_the_field_not_the_mean(bench_spec, camp, m3):
     """The table sensors read surface points: top and bottom differ, and both differ from the
     table's section mean at their x."""
     t = _test(camp)

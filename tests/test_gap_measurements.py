@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ballscrew import spec as spec_mod
 from ballscrew.gap.errors import MeasurementError
 from ballscrew.gap.measurements import load_campaign, write_campaign
 from ballscrew.gap.synth import synthesize
@@ -17,14 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def bench():
-    return spec_mod.load(ROOT / "examples" / "reference_bench.toml")
-
-
-@pytest.fixture(scope="module")
-def good_folder(bench, tmp_path_factory):
+def good_folder(bench_spec, tmp_path_factory):
     folder = tmp_path_factory.mktemp("campaign")
-    write_campaign(folder, synthesize(bench, None, seed=0, backend="1d").campaign)
+    write_campaign(folder, synthesize(bench_spec, None, seed=0, backend="1d").campaign)
     return folder
 
 
@@ -43,10 +37,10 @@ def _edit(path: Path, line: int, column: str, value: str) -> None:
     path.write_text("\n".join(rows) + "\n")
 
 
-def test_round_trip(bench, good_folder, tmp_path):
-    c = load_campaign(good_folder, bench)
+def test_round_trip(bench_spec, good_folder, tmp_path):
+    c = load_campaign(good_folder, bench_spec)
     write_campaign(tmp_path / "again", c)
-    c2 = load_campaign(tmp_path / "again", bench)
+    c2 = load_campaign(tmp_path / "again", bench_spec)
     assert c2.test_ids == c.test_ids
     np.testing.assert_allclose(c2.displacement.displacement_um, c.displacement.displacement_um, atol=1e-5)
     np.testing.assert_allclose(c2.temperatures.T_C, c.temperatures.T_C, atol=1e-4)
@@ -68,11 +62,11 @@ def test_round_trip(bench, good_folder, tmp_path):
         ("temperatures.csv", 7, "std_C", "-1", "negative"),
     ],
 )
-def test_cell_defects_name_file_line_column(bench, good_folder, tmp_path, file, line, column, value, words):
+def test_cell_defects_name_file_line_column(bench_spec, good_folder, tmp_path, file, line, column, value, words):
     folder = _copy(good_folder, tmp_path / "bad")
     _edit(folder / file, line, column, value)
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     err = info.value
     assert err.file == file and err.line == line
     if words is not None:
@@ -81,54 +75,54 @@ def test_cell_defects_name_file_line_column(bench, good_folder, tmp_path, file, 
         assert f"line {line}" in str(err) and column in str(err)
 
 
-def test_missing_column(bench, good_folder, tmp_path):
+def test_missing_column(bench_spec, good_folder, tmp_path):
     folder = _copy(good_folder, tmp_path / "bad")
     p = folder / "temperatures.csv"
     rows = [",".join(r.split(",")[:-1]) for r in p.read_text().splitlines()]  # drop std_C
     p.write_text("\n".join(rows) + "\n")
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert info.value.file == "temperatures.csv" and info.value.line == 1 and info.value.column == "std_C"
 
 
 @pytest.mark.parametrize("file", ["load_displacement.csv", "temperatures.csv"])
-def test_duplicate_rows(bench, good_folder, tmp_path, file):
+def test_duplicate_rows(bench_spec, good_folder, tmp_path, file):
     folder = _copy(good_folder, tmp_path / "bad")
     p = folder / file
     rows = p.read_text().splitlines()
     rows.append(rows[3])
     p.write_text("\n".join(rows) + "\n")
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert info.value.file == file and info.value.line == len(rows)
     assert "duplicate" in str(info.value) and "line 4" in str(info.value)
 
 
-def test_sensor_outside_its_component(bench, good_folder, tmp_path):
+def test_sensor_outside_its_component(bench_spec, good_folder, tmp_path):
     folder = _copy(good_folder, tmp_path / "bad")
     p = folder / "temperatures.csv"
     rows = p.read_text().splitlines()
     i = next(k for k, r in enumerate(rows) if ",nut2," in r)
     _edit(p, i + 1, "x_mm", "100")
     with pytest.raises(MeasurementError, match="outside nut2"):
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
 
 
-def test_tests_toml_defects(bench, good_folder, tmp_path):
+def test_tests_toml_defects(bench_spec, good_folder, tmp_path):
     folder = _copy(good_folder, tmp_path / "bad")
     p = folder / "tests.toml"
     text = p.read_text()
     p.write_text(text.replace('kind = "thermal"', 'kind = "dynamic"', 1))
     line = text.splitlines().index('kind = "thermal"') + 1
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert info.value.file == "tests.toml" and info.value.column == "kind" and info.value.line == line
     p.write_text(text + '\n[[test]]\nid = "static"\nkind = "static"\nambient_C = 20.0\nrpm = 0.0\n')
     with pytest.raises(MeasurementError, match="duplicate test id"):
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
 
 
-def test_cli_exits_2_on_a_defect(bench, good_folder, tmp_path, capsys):
+def test_cli_exits_2_on_a_defect(bench_spec, good_folder, tmp_path, capsys):
     from ballscrew.cli import main
 
     folder = _copy(good_folder, tmp_path / "bad")
@@ -143,7 +137,7 @@ def test_cli_exits_2_on_a_defect(bench, good_folder, tmp_path, capsys):
     assert not out.exists()
 
 
-def test_a_sensor_layout_in_tests_toml_replaces_the_spec_and_round_trips(bench, good_folder, tmp_path):
+def test_a_sensor_layout_in_tests_toml_replaces_the_spec_and_round_trips(bench_spec, good_folder, tmp_path):
     """The bench's own layout: the fixture on the screw 20 mm further out, one Pt100 moved to the
     table's front face; points given per row in temperatures.csv are kept."""
     folder = _copy(good_folder, tmp_path / "layout")
@@ -152,25 +146,25 @@ def test_a_sensor_layout_in_tests_toml_replaces_the_spec_and_round_trips(bench, 
         '[[sensors.temperature]]\nname = "table_top"\ncomponent = "table"\nx_mm = 470.0\nface = "front"\n'
     )
     (folder / "tests.toml").write_text((folder / "tests.toml").read_text() + layout)
-    c = load_campaign(folder, bench)
+    c = load_campaign(folder, bench_spec)
     assert c.sensors.displacement.screw_x_mm == 448.0 and c.sensors.temperature[0].face == "front"
     rows = (folder / "temperatures.csv").read_text().splitlines()
     rows[0] += ",y_mm,z_mm"
     rows[1:] = [r + (",0.0,19.7" if i == 0 else ",,") for i, r in enumerate(rows[1:])]
     (folder / "temperatures.csv").write_text("\n".join(rows) + "\n")
-    c = load_campaign(folder, bench)
+    c = load_campaign(folder, bench_spec)
     assert c.temperatures.z_mm[0] == 19.7 and np.isnan(c.temperatures.z_mm[1:]).all()
     write_campaign(tmp_path / "again", c)
-    c2 = load_campaign(tmp_path / "again", bench)
+    c2 = load_campaign(tmp_path / "again", bench_spec)
     assert c2.sensors == c.sensors and c2.temperatures.z_mm[0] == 19.7
 
 
-def test_a_bad_sensor_layout_names_tests_toml_and_the_key(bench, good_folder, tmp_path):
+def test_a_bad_sensor_layout_names_tests_toml_and_the_key(bench_spec, good_folder, tmp_path):
     folder = _copy(good_folder, tmp_path / "bad_layout")
     (folder / "tests.toml").write_text(
         (folder / "tests.toml").read_text() + "\n[sensors.displacement]\nnut_x_mm = 900.0\n"
     )
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert info.value.file == "tests.toml" and info.value.column == "sensors.displacement.nut_x_mm"
     assert "must lie on nut1" in str(info.value)

@@ -2,23 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from ballscrew import spec as spec_mod
 from ballscrew.gap.diagnose import diagnose
 from ballscrew.gap.forward import ForwardModel, measured_profiles
 from ballscrew.gap.synth import synthesize
 from ballscrew.gap.where import decompose, stage_share
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def bench():
-    return spec_mod.load(ROOT / "examples" / "reference_bench.toml")
 
 
 def test_decomposition_recovers_a_quadratic():
@@ -40,21 +30,21 @@ def test_decomposition_recovers_a_quadratic():
         ({"preload_error": {"factor": 0.8}}, "structural", 0.7),
     ],
 )
-def test_stage_share_by_substitution(bench, effects, stage, least):
-    c = synthesize(bench, effects, seed=3, backend="1d").campaign
-    fm = ForwardModel(bench, c, "1d")
+def test_stage_share_by_substitution(bench_spec, effects, stage, least):
+    c = synthesize(bench_spec, effects, seed=3, backend="1d").campaign
+    fm = ForwardModel(bench_spec, c, "1d")
     base = fm.predict(None)
-    sub = fm.predict(None, measured=measured_profiles(c, base.profiles, bench))
+    sub = fm.predict(None, measured=measured_profiles(c, base.profiles, bench_spec))
     share = stage_share(c, base.displacement_um, sub.displacement_um)
     assert share[stage] >= least
     assert share["thermal"] + share["structural"] == pytest.approx(1.0)
 
 
-def test_indistinguishable_effects_come_with_a_separating_measurement(bench):
+def test_indistinguishable_effects_come_with_a_separating_measurement(bench_spec):
     """Preload and Hertz constant act alike on a 0..-3 kN curve: if the diagnosis cannot tell them
     apart it says so and names where the two fitted models differ most."""
-    c = synthesize(bench, {"preload_error": {"factor": 0.78}}, seed=5, backend="1d").campaign
-    d = diagnose(bench, c, backend="1d", effect_ids=("preload_error", "contact_stiffness", "sensor_offset"),
+    c = synthesize(bench_spec, {"preload_error": {"factor": 0.78}}, seed=5, backend="1d").campaign
+    d = diagnose(bench_spec, c, backend="1d", effect_ids=("preload_error", "contact_stiffness", "sensor_offset"),
                  heldout=False)  # fmt: skip
     assert "preload_error" in d.best
     if d.verdict == "indistinguishable":

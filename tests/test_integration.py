@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 import beam
-from ballscrew import spec as spec_mod
 from ballscrew.pipeline.run import run
 from fem3d.mesh import mesh_cylinder
 from fem3d.problem import Face, Source, ThermalProblem
@@ -39,9 +38,8 @@ def test_band_flux_cylinder_reduced_means():
 
 
 @pytest.fixture(scope="module")
-def bench(tmp_path_factory):
-    s = spec_mod.load("examples/reference_bench.toml")
-    return s, run(s, None, cache_dir=tmp_path_factory.mktemp("cache"), render=False)
+def bench(bench_spec, tmp_path_factory):
+    return bench_spec, run(bench_spec, None, cache_dir=tmp_path_factory.mktemp("cache"), render=False)
 
 
 def test_1d_fast_path_agrees_with_3d_at_the_nuts(bench):

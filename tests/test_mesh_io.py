@@ -1,22 +1,17 @@
 """MSH 4.1 output: physical groups survive a round trip through gmsh and meshio."""
 
-from pathlib import Path
-
 import gmsh
 import meshio
 import numpy as np
 import pytest
 
-from ballscrew import spec
 from fem3d.mesh import mesh_coaxial, mesh_cylinder, mesh_spec, write_msh
 from fem3d.mesh_io import read_msh
 
-REF = Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml"
-
 
 @pytest.fixture(scope="module")
-def cond_mesh():
-    s = spec.load(REF).with_value("thermal.nut_table_conductance_W_per_m2K", 500.0)
+def cond_mesh(bench_spec):
+    s = bench_spec.with_value("thermal.nut_table_conductance_W_per_m2K", 500.0)
     return mesh_spec(s, size_mm=16.0, nut_size_mm=7.0)
 
 

@@ -16,23 +16,21 @@ SMALL = EX / "ballscrew_32x5.toml"
 
 
 @pytest.fixture(scope="module")
-def ref():
-    s = spec.load(REF)
-    return s, mesh_spec(s)
+def ref(bench_spec, bench_mesh):
+    return bench_spec, bench_mesh
 
 
 @pytest.fixture(scope="module")
-def cond():
-    s = spec.load(REF)
+def cond(bench_spec):
+    s = bench_spec
     for f in ("nut_table", "spacer_nut", "bearing_screw"):
         s = s.with_value(f"thermal.{f}_conductance_W_per_m2K", 500.0)
     return s, mesh_spec(s, size_mm=14.0, nut_size_mm=6.0)
 
 
 @pytest.fixture(scope="module")
-def small():
-    s = spec.load(SMALL)
-    return s, mesh_spec(s)
+def small(spec_32x5, mesh_32x5):
+    return spec_32x5, mesh_32x5
 
 
 def _deficit_bound(h_mm, r_mm):

@@ -4,7 +4,6 @@ the stiffness breakdown by part and the catalogue rigidity, against closed forms
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,13 +14,6 @@ from ballscrew.pipeline import positioning as pos
 from beam.compliance import PARTS, catalogue_rigidity_N_per_um
 from beam.growth import component_growth_m
 from beam.system import build_system
-
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
-
-@pytest.fixture(scope="module")
-def bench():
-    return spec.load(EXAMPLES / "reference_bench.toml")
 
 
 def _system(s):
@@ -40,19 +32,19 @@ def _profiles(s, rise_K, slope_K_per_mm=0.0):
 
 
 # ----------------------------------------------------------------------------- growth closed forms
-def test_uniform_rise_grows_the_free_screw_by_alpha_dT_x(bench):
-    lay, system = _system(bench)
+def test_uniform_rise_grows_the_free_screw_by_alpha_dT_x(bench_spec):
+    lay, system = _system(bench_spec)
     dT = 7.0
-    alpha = bench.material_of("screw").thermal_expansion_per_K
+    alpha = bench_spec.material_of("screw").thermal_expansion_per_K
     u = component_growth_m(system, np.full(len(system.dof), dT), "screw")
     x = lay.nodes_x_m["screw"]
     np.testing.assert_allclose(u, alpha * dT * x, rtol=1e-9, atol=1e-18)
 
 
-def test_linear_profile_grows_the_screw_quadratically(bench):
-    lay, system = _system(bench)
+def test_linear_profile_grows_the_screw_quadratically(bench_spec):
+    lay, system = _system(bench_spec)
     a_K, b_K_per_m = 2.0, 15.0
-    alpha = bench.material_of("screw").thermal_expansion_per_K
+    alpha = bench_spec.material_of("screw").thermal_expansion_per_K
     dT = np.zeros(len(system.dof))
     o, x = system.offsets["screw"], lay.nodes_x_m["screw"]
     dT[o : o + len(x)] = a_K + b_K_per_m * x
@@ -61,11 +53,11 @@ def test_linear_profile_grows_the_screw_quadratically(bench):
 
 
 @pytest.mark.parametrize("bearing_N_per_um", [None, 150.0])
-def test_uniform_rise_moves_the_table_by_alpha_dT_x_at_every_stroke_position(bench, bearing_N_per_um):
+def test_uniform_rise_moves_the_table_by_alpha_dT_x_at_every_stroke_position(bench_spec, bearing_N_per_um):
     """Everything at the same rise and alpha grows stress-free about the fixed bearing: the table
     (nut 1's load point) moves by alpha dT x_load wherever the nut pair sits; the bearing's spring
     carries no force and changes nothing."""
-    s = bench.replace(beam=dataclasses.replace(bench.beam, fixed_bearing_stiffness_N_per_um=bearing_N_per_um))
+    s = bench_spec.replace(beam=dataclasses.replace(bench_spec.beam, fixed_bearing_stiffness_N_per_um=bearing_N_per_um))
     dT = 5.0
     alpha = s.material_of("screw").thermal_expansion_per_K
     res = pos.positioning_error(s, _profiles(s, dT), n_positions=5)
@@ -76,52 +68,52 @@ def test_uniform_rise_moves_the_table_by_alpha_dT_x_at_every_stroke_position(ben
     np.testing.assert_allclose(res.screw_growth_along_um, 1e3 * alpha * dT * res.screw_x_mm, rtol=1e-9, atol=1e-12)
 
 
-def test_shifted_nut_pair_moves_nuts_table_and_their_sensors(bench):
-    s = pos.shifted_nut_pair(bench, -40.0)
-    assert s.nut1.x_start_mm == bench.nut1.x_start_mm - 40.0
-    assert s.nut2.x_start_mm == bench.nut2.x_start_mm - 40.0
-    assert s.table.x_start_mm == bench.table.x_start_mm - 40.0
-    assert s.sensors.displacement.nut_x_mm == bench.sensors.displacement.nut_x_mm - 40.0
-    assert s.sensors.displacement.screw_x_mm == bench.sensors.displacement.screw_x_mm  # the fixture stays
-    for a, b in zip(bench.sensors.temperature, s.sensors.temperature):
+def test_shifted_nut_pair_moves_nuts_table_and_their_sensors(bench_spec):
+    s = pos.shifted_nut_pair(bench_spec, -40.0)
+    assert s.nut1.x_start_mm == bench_spec.nut1.x_start_mm - 40.0
+    assert s.nut2.x_start_mm == bench_spec.nut2.x_start_mm - 40.0
+    assert s.table.x_start_mm == bench_spec.table.x_start_mm - 40.0
+    assert s.sensors.displacement.nut_x_mm == bench_spec.sensors.displacement.nut_x_mm - 40.0
+    assert s.sensors.displacement.screw_x_mm == bench_spec.sensors.displacement.screw_x_mm  # the fixture stays
+    for a, b in zip(bench_spec.sensors.temperature, s.sensors.temperature):
         assert b.x_mm == a.x_mm - (40.0 if a.component in pos.MOVING_PARTS else 0.0)
-    offsets = pos.stroke_offsets_mm(bench)
-    assert offsets[0] == -0.5 * bench.operation.stroke_mm and offsets[-1] == 0.5 * bench.operation.stroke_mm
+    offsets = pos.stroke_offsets_mm(bench_spec)
+    assert offsets[0] == -0.5 * bench_spec.operation.stroke_mm and offsets[-1] == 0.5 * bench_spec.operation.stroke_mm
     assert 0.0 in offsets
     # a stroke longer than the screw allows is cut at the bearing seats
-    long = bench.with_value("operation.stroke_mm", 2000.0)
+    long = bench_spec.with_value("operation.stroke_mm", 2000.0)
     o = pos.stroke_offsets_mm(long)
-    assert bench.nut1.x_start_mm + o[0] == pytest.approx(bench.seat_fixed_end_mm)
-    assert bench.nut2.x_end_mm + o[-1] == pytest.approx(bench.seat_floating_start_mm)
+    assert bench_spec.nut1.x_start_mm + o[0] == pytest.approx(bench_spec.seat_fixed_end_mm)
+    assert bench_spec.nut2.x_end_mm + o[-1] == pytest.approx(bench_spec.seat_floating_start_mm)
 
 
-def test_compensation_csv_columns(bench, tmp_path):
+def test_compensation_csv_columns(bench_spec, tmp_path):
     import csv
 
-    res = pos.positioning_error(bench, _profiles(bench, 3.0, 0.002), n_positions=3)
+    res = pos.positioning_error(bench_spec, _profiles(bench_spec, 3.0, 0.002), n_positions=3)
     pos.write_compensation_csv(tmp_path / "c.csv", res)
     rows = list(csv.DictReader(open(tmp_path / "c.csv")))
     assert list(rows[0])[:2] == ["position_mm", "error_um"]
-    for t in bench.sensors.temperature:
+    for t in bench_spec.sensors.temperature:
         assert f"{t.name}_T_C" in rows[0]
     assert [float(r["error_um"]) for r in rows] == pytest.approx(res.error_um.tolist())
 
 
 # ----------------------------------------------------------------------------- stiffness breakdown
 @pytest.fixture(scope="module")
-def warm_bench(bench):
-    lay = beam.layout(bench)
-    T0 = bench.operation.ref_temperature_C
+def warm_bench(bench_spec):
+    lay = beam.layout(bench_spec)
+    T0 = bench_spec.operation.ref_temperature_C
     temps = {c: T0 + 4.0 + 3.0 * np.sin(7.0 * x) for c, x in lay.nodes_x_m.items()}
     temps["nut1"] = temps["nut1"] + 1.5
-    return bench, lay, temps
+    return bench_spec, lay, temps
 
 
 @pytest.mark.parametrize("bearing_N_per_um", [None, 400.0])
 @pytest.mark.parametrize("thermal", [False, True])
 def test_breakdown_adds_up_to_the_total_at_every_load_step(warm_bench, bearing_N_per_um, thermal):
-    bench, lay, temps = warm_bench
-    s = bench.replace(beam=dataclasses.replace(bench.beam, fixed_bearing_stiffness_N_per_um=bearing_N_per_um))
+    bench_spec, lay, temps = warm_bench
+    s = bench_spec.replace(beam=dataclasses.replace(bench_spec.beam, fixed_bearing_stiffness_N_per_um=bearing_N_per_um))
     r = beam.solve(s, temps if thermal else None, layout=lay)
     c = r.compliance_um_per_kN
     parts = sum(np.asarray(c[p]) for p in PARTS)
@@ -137,19 +129,19 @@ def test_breakdown_adds_up_to_the_total_at_every_load_step(warm_bench, bearing_N
 
 def test_breakdown_total_is_the_load_points_tangent_compliance(warm_bench):
     """Independent of the energy split: the finite difference of the load point's displacement."""
-    bench, lay, temps = warm_bench
+    bench_spec, lay, temps = warm_bench
     F, dF = -1500.0, -0.05
-    s = bench.replace(loads=dataclasses.replace(bench.loads, force_N=(0.0, F, F + dF)))
+    s = bench_spec.replace(loads=dataclasses.replace(bench_spec.loads, force_N=(0.0, F, F + dF)))
     r = beam.solve(s, temps, layout=lay)
     u = [np.interp(lay.load_x_m * 1e3, r.node_x_mm["nut1"], r.node_displacement_um["nut1"][k]) for k in range(3)]
     fd_um_per_kN = (u[2] - u[1]) / dF * 1e3
     assert r.compliance_um_per_kN["total"][1] == pytest.approx(fd_um_per_kN, rel=1e-4)
 
 
-def test_rigid_bodies_leave_the_contacts_alone_in_the_breakdown(bench):
+def test_rigid_bodies_leave_the_contacts_alone_in_the_breakdown(bench_spec):
     """Rigid bodies leave the contacts only: the screw, nut and spacer shares vanish and the total
     is the contacts' compliance."""
-    s = bench.replace(beam=dataclasses.replace(bench.beam, bodies="rigid"))
+    s = bench_spec.replace(beam=dataclasses.replace(bench_spec.beam, bodies="rigid"))
     r = beam.solve(s)
     c = r.compliance_um_per_kN
     for p in ("screw", "nut1_body", "nut2_body", "spacer", "fixed_bearing"):
@@ -164,13 +156,13 @@ def test_catalogue_rigidity_scales_with_the_cube_root_of_the_preload():
     assert catalogue_rigidity_N_per_um(900.0, 40000.0, 32000.0) == pytest.approx(1800.0)
 
 
-def test_catalogue_value_stands_beside_the_computed_rigidities(bench, tmp_path):
+def test_catalogue_value_stands_beside_the_computed_rigidities(bench_spec, tmp_path):
     import csv
 
     from ballscrew.pipeline.engineer import catalogue_summary
 
-    assert catalogue_summary(bench, {}) is None
-    s = bench.with_value("catalogue", {"rigidity_N_per_um": 1300.0, "dynamic_load_rating_N": 42000.0})
+    assert catalogue_summary(bench_spec, {}) is None
+    s = bench_spec.with_value("catalogue", {"rigidity_N_per_um": 1300.0, "dynamic_load_rating_N": 42000.0})
     results = {"isothermal": beam.solve(s)}
     cat = catalogue_summary(s, results)
     expected = 1300.0 * (s.preload.force_N / 4200.0) ** (1.0 / 3.0)
@@ -184,4 +176,4 @@ def test_catalogue_value_stands_beside_the_computed_rigidities(bench, tmp_path):
     assert float(rows[0]["catalogue_rigidity_N_per_um"]) == pytest.approx(expected)
     assert float(rows[0]["contact_rigidity_N_per_um"]) == pytest.approx(contacts)
     with pytest.raises(spec.SpecError, match="catalogue.dynamic_load_rating_N"):
-        bench.with_value("catalogue", {"rigidity_N_per_um": 1300.0})
+        bench_spec.with_value("catalogue", {"rigidity_N_per_um": 1300.0})

@@ -206,16 +206,11 @@ def test_a_few_specs_end_to_end_on_a_coarse_mesh(tmp_path_factory, e2e_cache, fi
 
 # --------------------------------------------------------------------------- measurements
 @pytest.fixture(scope="module")
-def bench():
-    return spec_mod.load(fz.REF)
-
-
-@pytest.fixture(scope="module")
-def campaign(bench, tmp_path_factory):
+def campaign(bench_spec, tmp_path_factory):
     from ballscrew.gap.synth import synthesize
 
     folder = tmp_path_factory.mktemp("m") / "campaign"
-    ms.write_campaign(folder, synthesize(bench, None, seed=0, backend="1d").campaign)
+    ms.write_campaign(folder, synthesize(bench_spec, None, seed=0, backend="1d").campaign)
     return folder
 
 
@@ -230,9 +225,9 @@ CELL = st.one_of(
 )
 
 
-def _load(folder, bench):
+def _load(folder, bench_spec):
     try:
-        ms.load_campaign(folder, bench)
+        ms.load_campaign(folder, bench_spec)
     except MeasurementError as exc:
         return exc
     return None
@@ -246,7 +241,9 @@ def _check_named(exc, files=(ms.TESTS_FILE, ms.DISP_FILE, ms.TEMP_FILE, ms.TORQU
 
 @settings(max_examples=300, **COMMON)
 @given(st.sampled_from(COLUMNS), st.integers(2, 30), CELL)
-def test_every_measurement_column_loads_or_names_file_line_column(tmp_path_factory, campaign, bench, where, row, cell):
+def test_every_measurement_column_loads_or_names_file_line_column(
+    tmp_path_factory, campaign, bench_spec, where, row, cell
+):
     file, column = where
     folder = tmp_path_factory.mktemp("mc") / "m"
     shutil.copytree(campaign, folder)
@@ -260,7 +257,7 @@ def test_every_measurement_column_loads_or_names_file_line_column(tmp_path_facto
     csv.writer(buf, lineterminator="\n").writerows(rows)
     path.write_text(buf.getvalue(), encoding="utf-8")
     try:
-        exc = _load(folder, bench)
+        exc = _load(folder, bench_spec)
     except Exception as other:  # anything but a MeasurementError is a defect
         pytest.fail(f"{file} line {row} {column} = {cell!r}: {type(other).__name__}: {other}")
     event("refused" if exc is not None else "loaded")
@@ -281,7 +278,7 @@ TOML_VALUES = st.one_of(
 
 @settings(max_examples=150, **COMMON)
 @given(st.sampled_from(TEST_KEYS), TOML_VALUES, st.integers(0, 3))
-def test_tests_toml_values_load_or_name_the_line(tmp_path_factory, campaign, bench, key, value, block):
+def test_tests_toml_values_load_or_name_the_line(tmp_path_factory, campaign, bench_spec, key, value, block):
     folder = tmp_path_factory.mktemp("mt") / "m"
     shutil.copytree(campaign, folder)
     p = folder / ms.TESTS_FILE
@@ -292,7 +289,7 @@ def test_tests_toml_values_load_or_name_the_line(tmp_path_factory, campaign, ben
     lines.insert(i + 1, f"{key} = {value}")
     p.write_text("\n".join(lines) + "\n")
     try:
-        exc = _load(folder, bench)
+        exc = _load(folder, bench_spec)
     except Exception as other:
         pytest.fail(f"tests.toml {key} = {value}: {type(other).__name__}: {other}")
     if exc is not None:
@@ -309,7 +306,7 @@ def _block(heads, k):
     st.sampled_from(["bom", "bad-byte", "crlf", "empty", "header-only", "dup-column", "many-rows", "quote"]),
     st.integers(0, 400),
 )
-def test_whole_file_defects_load_or_name_the_file(tmp_path_factory, campaign, bench, file, how, at):
+def test_whole_file_defects_load_or_name_the_file(tmp_path_factory, campaign, bench_spec, file, how, at):
     folder = tmp_path_factory.mktemp("mf") / "m"
     shutil.copytree(campaign, folder)
     p = folder / file
@@ -327,7 +324,7 @@ def test_whole_file_defects_load_or_name_the_file(tmp_path_factory, campaign, be
     }[how]
     p.write_bytes(edit())
     try:
-        exc = _load(folder, bench)
+        exc = _load(folder, bench_spec)
     except Exception as other:
         pytest.fail(f"{file} {how}: {type(other).__name__}: {other}")
     if exc is not None:

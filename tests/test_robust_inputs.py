@@ -29,14 +29,9 @@ REF = ROOT / "examples" / "reference_bench.toml"
 
 
 @pytest.fixture(scope="module")
-def bench():
-    return spec_mod.load(REF)
-
-
-@pytest.fixture(scope="module")
-def campaign(bench, tmp_path_factory):
+def campaign(bench_spec, tmp_path_factory):
     folder = tmp_path_factory.mktemp("campaign") / "m"
-    write_campaign(folder, synthesize(bench, None, seed=0, backend="1d").campaign)
+    write_campaign(folder, synthesize(bench_spec, None, seed=0, backend="1d").campaign)
     return folder
 
 
@@ -105,19 +100,19 @@ def test_every_numeric_field_has_bounds():
     assert not unbounded, unbounded
 
 
-def test_static_capacity_against_a_hand_hertz_calculation(bench):
+def test_static_capacity_against_a_hand_hertz_calculation(bench_spec):
     """Static capacity: Z Q sin(a) cos(phi) at p0 = 4.2 GPa; Q from p0 = 3Q/(2 pi a b) and Harris' a, b
     for the tighter (screw) contact; an independent evaluation from the contact's own formula."""
     from beam.hertz import ball_contact
 
-    c = ball_contact(bench).screw
+    c = ball_contact(bench_spec).screw
     q = 1.0
     for _ in range(60):  # fixed point on p0(Q) = 4.2 GPa, p0 ~ Q^(1/3)
         a, b = c.semi_axes_m(q)
         q *= (4.2e9 / (1.5 * q / (np.pi * a * b))) ** 3
-    Z = bench.balls_per_nut("nut1")
-    expect = Z * q * np.sin(np.radians(45.0)) * np.cos(bench.lead_angle_rad)
-    assert plausible.static_capacity_N(bench) == pytest.approx(expect, rel=1e-6)
+    Z = bench_spec.balls_per_nut("nut1")
+    expect = Z * q * np.sin(np.radians(45.0)) * np.cos(bench_spec.lead_angle_rad)
+    assert plausible.static_capacity_N(bench_spec) == pytest.approx(expect, rel=1e-6)
     assert 50e3 < expect < 300e3  # the static rating class of a 40 x 10 double nut
 
 
@@ -184,7 +179,7 @@ def test_1e5_rows_exit_2_fast_and_small(campaign, tmp_path, file):
         ("load_displacement.csv", "force_N", "1e9", "out of range"),
     ],
 )
-def test_bounded_columns(bench, campaign, tmp_path, file, column, value, words):
+def test_bounded_columns(bench_spec, campaign, tmp_path, file, column, value, words):
     folder = _copy(campaign, tmp_path / "m")
     rows = _rows(folder / file)
     header = rows[0].split(",")
@@ -193,7 +188,7 @@ def test_bounded_columns(bench, campaign, tmp_path, file, column, value, words):
     rows[2] = ",".join(cells)
     _write_rows(folder / file, rows)
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert (info.value.file, info.value.line, info.value.column) == (file, 3, column)
     assert words in str(info.value) and "allowed" in str(info.value)
 
@@ -202,7 +197,7 @@ def test_bounded_columns(bench, campaign, tmp_path, file, column, value, words):
     "key, value",
     [("rpm", "1e9"), ("ambient_C", "1e6"), ("heat_pad_W", "1e9"), ("nut_position_mm", "5000.0")],
 )
-def test_tests_toml_values_bounded_like_the_spec(bench, campaign, tmp_path, key, value):
+def test_tests_toml_values_bounded_like_the_spec(bench_spec, campaign, tmp_path, key, value):
     folder = _copy(campaign, tmp_path / "m")
     p = folder / "tests.toml"
     lines = p.read_text().splitlines()
@@ -211,40 +206,40 @@ def test_tests_toml_values_bounded_like_the_spec(bench, campaign, tmp_path, key,
     lines = [ln for k, ln in enumerate(lines) if not (k > i + 2 and ln.startswith(f"{key} =") and k < i + 8)]
     p.write_text("\n".join(lines) + "\n")
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert info.value.file == "tests.toml" and info.value.column == key and info.value.line == i + 3
     assert "allowed" in str(info.value)
 
 
-def test_non_utf8_measurement_names_the_line(bench, campaign, tmp_path):
+def test_non_utf8_measurement_names_the_line(bench_spec, campaign, tmp_path):
     folder = _copy(campaign, tmp_path / "m")
     data = (folder / "temperatures.csv").read_bytes().split(b"\n")
     data[4] = data[4].replace(b"screw", b"scr\xffew", 1) if b"screw" in data[4] else data[4] + b"\xff"
     (folder / "temperatures.csv").write_bytes(b"\n".join(data))
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert info.value.file == "temperatures.csv" and info.value.line == 5 and "not UTF-8" in str(info.value)
 
 
-def test_bom_as_excel_writes_it_is_accepted(bench, campaign, tmp_path):
+def test_bom_as_excel_writes_it_is_accepted(bench_spec, campaign, tmp_path):
     folder = _copy(campaign, tmp_path / "m")
     for name in ("temperatures.csv", "load_displacement.csv", "tests.toml"):
         p = folder / name
         p.write_bytes(b"\xef\xbb\xbf" + p.read_bytes())
-    c = load_campaign(folder, bench)
-    assert len(c.temperatures) == len(load_campaign(campaign, bench).temperatures)
+    c = load_campaign(folder, bench_spec)
+    assert len(c.temperatures) == len(load_campaign(campaign, bench_spec).temperatures)
 
 
-def test_duplicated_column_is_rejected(bench, campaign, tmp_path):
+def test_duplicated_column_is_rejected(bench_spec, campaign, tmp_path):
     folder = _copy(campaign, tmp_path / "m")
     rows = _rows(folder / "load_displacement.csv")
     _write_rows(folder / "load_displacement.csv", [r + "," + r.split(",")[2] for r in rows])
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert (info.value.line, info.value.column) == (1, "displacement_um") and "2 times" in str(info.value)
 
 
-def test_quoted_newline_keeps_physical_line_numbers(bench, campaign, tmp_path):
+def test_quoted_newline_keeps_physical_line_numbers(bench_spec, campaign, tmp_path):
     """A quoted cell with a line break before a bad row: the bad row is named by its physical line."""
     folder = _copy(campaign, tmp_path / "m")
     rows = _rows(folder / "temperatures.csv")
@@ -256,7 +251,7 @@ def test_quoted_newline_keeps_physical_line_numbers(bench, campaign, tmp_path):
     rows[5] = ",".join(bad)
     _write_rows(folder / "temperatures.csv", rows)
     with pytest.raises(MeasurementError) as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     # header line 1, rows 2..; the record of list index 2 takes lines 3-4, so index 5 starts at line 7
     assert (info.value.line, info.value.column) == (7, "T_C")
     # a line break inside a name is refused, at the line where its record starts
@@ -265,11 +260,11 @@ def test_quoted_newline_keeps_physical_line_numbers(bench, campaign, tmp_path):
     rows[3] = ",".join(c)
     _write_rows(folder / "temperatures.csv", rows)
     with pytest.raises(MeasurementError, match="control characters") as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert (info.value.line, info.value.column) == (5, "sensor")
 
 
-def test_control_characters_in_names_are_rejected(bench, campaign, tmp_path):
+def test_control_characters_in_names_are_rejected(bench_spec, campaign, tmp_path):
     folder = _copy(campaign, tmp_path / "m")
     rows = _rows(folder / "temperatures.csv")
     c = rows[1].split(",")
@@ -277,18 +272,18 @@ def test_control_characters_in_names_are_rejected(bench, campaign, tmp_path):
     rows[1] = ",".join(c)
     _write_rows(folder / "temperatures.csv", rows)
     with pytest.raises(MeasurementError, match="control characters") as info:
-        load_campaign(folder, bench)
+        load_campaign(folder, bench_spec)
     assert info.value.line == 2 and info.value.column == "sensor"
 
 
-def test_campaign_names_round_trip_through_write_campaign(bench, campaign, tmp_path):
-    c = load_campaign(campaign, bench)
+def test_campaign_names_round_trip_through_write_campaign(bench_spec, campaign, tmp_path):
+    c = load_campaign(campaign, bench_spec)
     import dataclasses
 
     odd = 'quote " back \\ tab\tpipe | <b>'
     tests = tuple(dataclasses.replace(t, note=odd) for t in c.tests)
     write_campaign(tmp_path / "w", dataclasses.replace(c, tests=tests))
-    assert all(t.note == odd for t in load_campaign(tmp_path / "w", bench).tests)
+    assert all(t.note == odd for t in load_campaign(tmp_path / "w", bench_spec).tests)
 
 
 # --------------------------------------------------------------------------- 6, 11: CLI options

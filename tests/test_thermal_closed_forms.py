@@ -172,17 +172,13 @@ def test_coaxial_cylinders_gap_conductance():
 
 
 @pytest.mark.parametrize("radiation, free_convection", [(True, False), (False, True), (True, True)])
-def test_fixed_point_of_radiation_and_free_convection(radiation, free_convection):
+def test_fixed_point_of_radiation_and_free_convection(radiation, free_convection, bench_spec):
     """Solid cylinder, uniform generation, adiabatic ends, losing heat by radiation
     eps sigma (T_s^4 - T_a^4) (reference eq. 3.3, not linearised here) and/or Morgan free convection
     h(T_s) (T_s - T_a) (eq. 3.15): T_s solves P/A = loss(T_s), the interior is T_s + q(R^2 - r^2)/(4k)."""
-    from pathlib import Path
-
-    from ballscrew import spec as specmod
     from ballscrew.physics import convection
 
-    bench = specmod.load(Path(__file__).resolve().parents[1] / "examples" / "reference_bench.toml")
-    air = bench.operation.ambient_C
+    air = bench_spec.operation.ambient_C
     R, L, k, q, eps = 0.02, 0.05, 50.0, 2e5, 0.8
     mesh = mesh_cylinder(R, L, 0.004)
     power = q * mesh.tet_volumes_m3().sum()
@@ -190,7 +186,7 @@ def test_fixed_point_of_radiation_and_free_convection(radiation, free_convection
     face = Face("side", group="other", diameter_m=2 * R, emissivity=eps if radiation else 0.0)
     if not free_convection:
         face = Face("side", h_W_per_m2K=0.0, emissivity=eps)
-    prob = ThermalProblem({"cyl": k}, (face,), air, sources=(Source("gen", power, part="cyl"),), spec=bench)
+    prob = ThermalProblem({"cyl": k}, (face,), air, sources=(Source("gen", power, part="cyl"),), spec=bench_spec)
     res = solve(mesh, prob)
     assert res.converged and res.iterations > 2
 
@@ -199,7 +195,7 @@ def test_fixed_point_of_radiation_and_free_convection(radiation, free_convection
         if radiation:
             out += eps * convection.SIGMA_W_PER_M2K4 * ((Ts + 273.15) ** 4 - (air + 273.15) ** 4)
         if free_convection:
-            out += float(convection.h_for_role(bench, "other", 2 * R, Ts)) * (Ts - air)
+            out += float(convection.h_for_role(bench_spec, "other", 2 * R, Ts)) * (Ts - air)
         return out - power / area
 
     Ts = optimize.brentq(loss, air + 1e-6, air + 500.0)
