@@ -87,7 +87,12 @@ class StageCache:
         return p if (p / "COMPLETE").exists() else None
 
     def store(self, stage: str, key: str, write) -> Path | None:
-        """Call ``write(folder)`` into a temporary folder and publish it as the entry."""
+        """Call ``write(folder)`` into a temporary folder and publish it as the entry.
+
+        Several processes may share the cache (the workers of a study): a complete entry of the
+        same key is never replaced, as another process may be reading it and the key fixes its
+        content; the first one published wins and the others discard theirs.
+        """
         if self.root is None:
             return None
         final = self.root / stage / key
@@ -96,10 +101,17 @@ class StageCache:
         try:
             write(tmp)
             (tmp / "COMPLETE").write_text("ok\n")
-            if final.exists():
-                shutil.rmtree(final, ignore_errors=True)
-            os.replace(tmp, final)
+            if not (final / "COMPLETE").exists():
+                if final.exists():  # an incomplete leftover
+                    shutil.rmtree(final, ignore_errors=True)
+                try:
+                    os.replace(tmp, final)
+                except OSError:
+                    if not (final / "COMPLETE").exists():
+                        raise
+                    # published by another process in the meantime
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
+        shutil.rmtree(tmp, ignore_errors=True)
         return final

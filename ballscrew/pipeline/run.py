@@ -316,6 +316,18 @@ def run(
         return _run(s, out, cache, force, clock, hits, render, Path(scratch))
 
 
+def prepare_mesh(spec, cache_dir="default") -> str:
+    """Build the CAD assembly and the mesh of ``spec`` into the stage cache unless they are there;
+    returns the mesh's cache key.  For studies: the points sharing a geometry then find their mesh
+    in the cache, and :func:`run` of each gives the numbers of a run on its own."""
+    cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    if cache.root is None:
+        raise ValueError("prepare_mesh needs a cache folder")
+    with tempfile.TemporaryDirectory(prefix="ballscrew-mesh-") as scratch:
+        _stage_mesh(spec, cache, False, _Clock(None), {}, Path(scratch))
+    return stage_key(spec, "mesh", MESH_SECTIONS)
+
+
 def _run(s, out, cache, force, clock, hits, render, scratch: Path) -> RunResult:
     import beam
     from reduce import reduce_field
