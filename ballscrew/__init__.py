@@ -9,6 +9,7 @@ The API a notebook needs::
     result.to_dataframe("stiffness")             # pandas tables of every output
     campaign = ballscrew.load_campaign("bench_data/", spec)
     report = ballscrew.diagnose(spec, campaign)  # where, which effect, how far
+    df = ballscrew.sweep(spec, vary={"preload.force_N": "2000:6000:5"})  # a study on Dask, as a DataFrame
 
 Names are imported on first use (PEP 562), so ``import ballscrew`` stays light and the lower
 stages (``cad``, ``fem3d``, ``reduce``, ``beam``) can import ``ballscrew.spec`` and
@@ -38,6 +39,8 @@ _API = {
     "load_campaign": ("ballscrew.gap.measurements", "load_campaign"),
     "diagnose": ("ballscrew.gap.diagnose", "diagnose"),
     "synthesize": ("ballscrew.gap.synth", "synthesize"),
+    "sweep": ("ballscrew.studies.sweep", "sweep"),
+    "Engine": ("ballscrew.studies.engine", "Engine"),
 }
 
 __all__ = ["__version__", *_API]

@@ -1,0 +1,224 @@
+"""The study engine: the independent tasks of a study on dask.distributed.
+
+A study (the points of a sweep, the trials of the blind check, the operator solves of a
+diagnosis) is a set of independent tasks.  :class:`Engine` runs them on a dask.distributed
+cluster: by default a LocalCluster started for the study, one worker process per core with one
+thread each (the solvers are sparse and single-threaded; processes keep gmsh, OCC and the
+assembly caches apart); with ``scheduler`` it connects to an existing cluster instead
+(``dask scheduler`` on one machine, ``dask worker ADDRESS --nthreads 1`` on each).
+
+Every task runs through :func:`call`:
+
+- under a fixed seed of numpy's global generator, restored afterwards: pyamg's smoother set-up
+  draws from it, so without the seed a solve's last digits (1e-13 K) depend on what ran before
+  in the same process, and a study's numbers on which worker ran what;
+- with its exception returned as a :class:`TaskFailure`, so that a failure reaches the client
+  with its kind (bad input, failed solve, defect) and message whatever the worker, and the
+  project's exceptions need not survive pickling.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ballscrew.errors import InputError, SolveError
+
+log = logging.getLogger(__name__)
+
+TASK_SEED = 0  # numpy's global seed inside every task
+CONNECT_TIMEOUT_S = 30.0
+
+
+class EngineError(InputError):
+    """A bad engine option: worker count or scheduler address (CLI exit code 2)."""
+
+
+@contextlib.contextmanager
+def fixed_global_seed(seed: int = TASK_SEED):
+    """numpy's global generator seeded with ``seed`` inside the block, its state restored after."""
+    state = np.random.get_state()  # noqa: NPY002 - the legacy global generator is what pyamg draws from
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        yield
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+
+
+@dataclass(frozen=True)
+class TaskFailure:
+    """A task's exception as data: ``kind`` is "input", "solve" or "internal"."""
+
+    kind: str
+    type_name: str
+    message: str
+
+    def describe(self) -> str:
+        text = " ".join(self.message.split())
+        return text if self.kind != "internal" else f"internal error ({self.type_name}): {text}"
+
+    def exception(self) -> Exception:
+        """The failure as the project's exception of its kind, to raise in the client."""
+        cls = {"input": InputError, "solve": SolveError}.get(self.kind, RuntimeError)
+        return cls(self.describe())
+
+
+def call(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` as a task: seeded, an exception returned as a :class:`TaskFailure`.
+
+    An argument that is itself a :class:`TaskFailure` (a failed task this one depends on) is
+    returned as it is, without calling ``fn``."""
+    for a in (*args, *kwargs.values()):
+        if isinstance(a, TaskFailure):
+            return a
+    with fixed_global_seed():
+        try:
+            return fn(*args, **kwargs)
+        except InputError as exc:
+            return TaskFailure("input", type(exc).__name__, str(exc))
+        except SolveError as exc:
+            return TaskFailure("solve", type(exc).__name__, str(exc))
+        except Exception as exc:  # a defect: reported with its type, the study goes on
+            log.debug("task %s failed", getattr(fn, "__name__", fn), exc_info=True)
+            return TaskFailure("internal", type(exc).__name__, str(exc))
+
+
+def default_workers() -> int:
+    """One worker per core this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def check_workers(workers) -> int | None:
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise EngineError(f"workers = {workers!r}: allowed an integer >= 1 (worker processes)")
+    return workers
+
+
+class Engine:
+    """A dask.distributed client on a LocalCluster of ``workers`` processes (default: one per
+    core, one thread each) or on the existing cluster at ``scheduler`` (tcp://host:port).
+
+    Use it as a context manager; a LocalCluster it started is closed on exit.
+    """
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        from dask.distributed import Client, LocalCluster
+
+        workers = check_workers(workers)
+        self._cluster = None
+        if scheduler is not None:
+            self.client = _connect(scheduler, workers)
+        else:
+            n = workers or default_workers()
+            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                         dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
+            self.client = Client(self._cluster)
+        self.scheduler = scheduler
+
+    # ------------------------------------------------------------------ lifetime
+    def close(self) -> None:
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def __enter__(self) -> "Engine":
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self.close()
+        return False
+
+    @property
+    def n_workers(self) -> int:
+        return len(self.client.scheduler_info().get("workers", {}))
+
+    def describe(self) -> dict:
+        kind = "scheduler" if self.scheduler else "LocalCluster"
+        return {"engine": "dask.distributed", "cluster": kind, "address": self.scheduler, "workers": self.n_workers}
+
+    # ------------------------------------------------------------------ tasks
+    def scatter(self, obj):
+        """``obj`` sent once to every worker; pass the result to :meth:`submit` or :meth:`map`."""
+        return self.client.scatter(obj, broadcast=True, hash=False)
+
+    def submit(self, fn, *args, priority: int = 0, **kwargs):
+        """A future of ``call(fn, *args, **kwargs)``; futures among the arguments are waited for."""
+        return self.client.submit(call, fn, *args, pure=False, priority=priority, **kwargs)
+
+    def import_on_workers(self, modules) -> None:
+        """Import ``modules`` on every worker as a low-priority task of its own: a worker that
+        would wait for the first mesh imports the solvers meanwhile (about 3 s a process)."""
+        self._background = [  # held: dask forgets a task whose future is dropped
+            self.client.submit(
+                _import_all, tuple(modules), workers=[address], allow_other_workers=False, pure=False, priority=5
+            )  # fmt: skip
+            for address in self.client.scheduler_info().get("workers", {})
+        ]
+
+    def as_completed(self, futures):
+        """The futures in the order they finish."""
+        from dask.distributed import as_completed
+
+        return as_completed(futures)
+
+    def map(self, fn, items, *, shared: dict | None = None, progress=None, label: str = "tasks") -> list:
+        """``[fn(*item, **shared) for item in items]`` on the workers, in the order of ``items``.
+
+        ``shared`` keyword arguments are sent to every worker once.  ``progress(label, done,
+        total)`` is called as tasks finish.  The first failure is raised (its kind kept:
+        InputError, SolveError, else RuntimeError) after the other tasks are cancelled."""
+        items = [tuple(it) if isinstance(it, (tuple, list)) else (it,) for it in items]
+        kw = {k: self.scatter(v) for k, v in (shared or {}).items()}
+        futures = [self.submit(fn, *it, **kw) for it in items]
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list = [None] * len(futures)
+        try:
+            for done, fut in enumerate(self.as_completed(futures), start=1):
+                value = fut.result()
+                if isinstance(value, TaskFailure):
+                    raise value.exception()
+                out[index[fut.key]] = value
+                if progress is not None:
+                    progress(label, done, len(futures))
+        finally:
+            self.client.cancel([f for f in futures if not f.done()])
+        return out
+
+
+def _import_all(modules) -> None:
+    import importlib
+
+    for m in modules:
+        importlib.import_module(m)
+
+
+def _connect(scheduler, workers):
+    """A client of the running cluster at ``scheduler`` with at least one worker."""
+    from dask.distributed import Client
+
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise EngineError(f"scheduler = {scheduler!r}: allowed an address such as tcp://host:8786")
+    if workers is not None:
+        raise EngineError(f"workers = {workers} with scheduler {scheduler!r}: allowed one of them (an existing "
+                          "cluster has its own workers)")  # fmt: skip
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        raise EngineError(f"scheduler {scheduler!r}: cannot connect ({exc}); allowed: the address of a running "
+                          "dask scheduler, e.g. tcp://host:8786") from exc  # fmt: skip
+    try:
+        client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
+    except TimeoutError as exc:
+        client.close()
+        raise EngineError(f"scheduler {scheduler!r}: no worker joined within {CONNECT_TIMEOUT_S:g} s; allowed: a "
+                          "cluster with at least one worker") from exc  # fmt: skip
+    return client

@@ -1,0 +1,240 @@
+"""``ballscrew sweep``: a parameter study of the whole pipeline on a Dask engine.
+
+:func:`sweep` takes a spec and the varied fields (:mod:`.space`), runs every point through the
+public pipeline (:func:`.point.run_point`) on an :class:`~.engine.Engine`, and returns one row
+per point as a pandas DataFrame sorted by point index, the same whatever the number of workers.
+
+- **Mesh once per geometry.** The points are grouped by the mesh's content key; one task per
+  group builds the mesh into the stage cache, the group's points run after it and find it there.
+  On a cluster of several machines the cache folder must be shared (or each worker meshes a
+  geometry once on its own).
+- **Failures are rows.** A point whose spec is invalid as a whole (checked in the client, before
+  any task), or whose solve fails, gets its message in ``error`` and the study goes on.
+- **Interrupted is not lost.** With an output folder, every finished row is appended (and
+  synced) to ``DIR.partial/rows.jsonl`` as it arrives; ``resume=True`` runs only the points
+  not finished there (rows with an error are tried again).  The output folder itself is written
+  atomically at the end and the partial folder removed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import shutil
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from ballscrew import jsonio
+from ballscrew.errors import InputError
+from ballscrew.spec._fields import to_dict
+
+from . import point as pt
+from .engine import Engine, TaskFailure
+from .outputs import render_plots, write_outputs
+from .space import Plan, StudyInputError, make_plan, point_spec
+
+log = logging.getLogger(__name__)
+
+PARTIAL_SUFFIX = ".partial"
+# what a point imports (a worker waiting for the first mesh imports them meanwhile)
+POINT_MODULES = ("ballscrew.pipeline.run", "ballscrew.pipeline.engineer", "fem3d.problem", "fem3d.thermal",
+                 "fem3d.tetmesh", "reduce", "beam", "pyamg")  # fmt: skip
+
+
+def spec_digest(spec) -> str:
+    return hashlib.sha256(json.dumps(to_dict(spec), sort_keys=True, default=str).encode()).hexdigest()[:20]
+
+
+class Partial:
+    """The finished rows of a sweep in ``DIR.partial/``: ``plan.json`` and ``rows.jsonl``."""
+
+    def __init__(self, out: str | Path, plan: Plan, digest: str):
+        out = Path(out).resolve()
+        self.folder = out.with_name(out.name + PARTIAL_SUFFIX)
+        self.identity = {"spec_digest": digest, **jsonio.to_jsonable(plan.as_dict())}
+
+    def open(self, resume: bool) -> dict:
+        """The finished rows (index -> row) to keep; creates the folder for a fresh sweep."""
+        rows_file = self.folder / "rows.jsonl"
+        if self.folder.exists() and not resume:
+            raise StudyInputError(f"{self.folder} holds the finished points of an interrupted sweep; allowed: "
+                                  "--resume (resume=True) to continue it, or remove the folder")  # fmt: skip
+        if not self.folder.exists():
+            if resume:
+                log.warning("nothing to resume in %s: running every point", self.folder)
+            self.folder.mkdir(parents=True)
+            jsonio.write_json(self.folder / "plan.json", self.identity)
+            rows_file.touch()
+            return {}
+        saved = json.loads((self.folder / "plan.json").read_text())
+        if saved != self.identity:
+            raise StudyInputError(f"{self.folder} is of another sweep (spec or varied values differ); allowed: the "
+                                  "same spec and --vary as the interrupted sweep, or remove the folder")  # fmt: skip
+        done = {}
+        for line in rows_file.read_text().splitlines():
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:  # a line cut by the interruption
+                continue
+            if not rec["row"].get("error"):  # strict JSON wrote the absent values (NaN) as null
+                done[int(rec["point"])] = {k: np.nan if v is None else v for k, v in rec["row"].items()}
+        return done
+
+    def append(self, index: int, row: dict) -> None:
+        import os
+
+        with open(self.folder / "rows.jsonl", "a", encoding="utf-8") as f:
+            f.write(jsonio.dumps({"point": index, "row": row}, indent=None) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def remove(self) -> None:
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def _error_row(message: str) -> dict:
+    return {"error": " ".join(str(message).split())}
+
+
+def _submit(engine, spec, plan: Plan, todo: list, cache_dir) -> tuple[dict, dict]:
+    """Mesh tasks per geometry and point tasks after them; (future key -> point index, error rows
+    of the points that are not valid specs)."""
+    from ballscrew.pipeline.cache import MESH_SECTIONS, stage_key
+    from ballscrew.pipeline.run import prepare_mesh
+
+    groups, errors, specs = defaultdict(list), {}, {}
+    for i in todo:
+        try:
+            specs[i] = point_spec(spec, plan.points[i])
+        except InputError as exc:  # the point is not a valid spec: a nut off the screw, overlapping parts
+            errors[i] = _error_row(exc)
+        except Exception as exc:  # a defect of ours: reported in the row, the study goes on
+            errors[i] = _error_row(f"internal error ({type(exc).__name__}): {exc}")
+        else:
+            groups[stage_key(specs[i], "mesh", MESH_SECTIONS)].append(i)
+    futures = {}
+    engine.import_on_workers(POINT_MODULES)
+    for key, members in groups.items():
+        mesh = engine.submit(prepare_mesh, specs[members[0]], cache_dir, priority=10)
+        for i in members:
+            futures[engine.submit(pt.run_point, specs[i], cache_dir, mesh)] = i
+    return futures, errors
+
+
+def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, done0: int) -> dict:
+    """Rows of the points ``todo`` (index -> row), each passed to ``record`` as it arrives."""
+    futures, rows = _submit(engine, spec, plan, todo, cache_dir)
+    total, done = len(plan.points), done0
+    for i, row in rows.items():
+        record(i, row)
+        done += 1
+    if progress is not None:
+        progress("sweep points", done, total)
+    index = {f.key: i for f, i in futures.items()}
+    try:
+        for fut in engine.as_completed(list(futures)):
+            value = fut.result()
+            i = index[fut.key]
+            rows[i] = _error_row(value.describe()) if isinstance(value, TaskFailure) else value
+            record(i, rows[i])
+            done += 1
+            if progress is not None:
+                progress("sweep points", done, total)
+    finally:
+        engine.client.cancel([f for f in futures if not f.done()])
+    return rows
+
+
+def frame(spec, plan: Plan, rows: dict):
+    """The sweep table: point, the varied fields, the outputs, error; sorted by point."""
+    import pandas as pd
+
+    cols = pt.output_columns(spec)
+    records = []
+    for i, p in enumerate(plan.points):
+        row = rows.get(i, _error_row("not run"))
+        rec = {"point": i, **p}
+        rec.update({c: row.get(c, np.nan) for c in cols})
+        rec["friction_model"] = pt.friction_model(spec)
+        rec["error"] = row.get("error", "")
+        records.append(rec)
+    df = pd.DataFrame.from_records(records, columns=["point", *plan.paths, *cols, "error"])
+    df.attrs.update(paths=plan.paths, method=plan.method)
+    return df
+
+
+def sweep(spec, vary: dict, *, samples: int | None = None, seed: int = 0, out=None, resume: bool = False,
+          workers: int | None = None, scheduler: str | None = None, engine=None, cache_dir="default",
+          progress=None, plots: bool = True):  # fmt: skip
+    """Run the pipeline at every point of a grid (or Latin hypercube) over spec fields.
+
+    Parameters
+    ----------
+    spec : Spec or path
+    vary : dotted field -> values: ``"2000:6000:9"`` (start:stop:count), ``"50,150,450"``, a list of
+        numbers, or with ``samples`` a range ``"lo:hi"`` / ``(lo, hi)``
+    samples, seed : a Latin hypercube of ``samples`` points instead of the grid, drawn with ``seed``
+    out : folder for sweep.csv, sweep.json and the plots (replaced atomically; None: none written)
+    resume : continue the interrupted sweep whose finished rows are in ``out + ".partial"``
+    workers, scheduler : the engine to start (LocalCluster of ``workers`` processes, default one per
+        core; or the cluster at ``scheduler``), unless ``engine`` (an :class:`Engine`) is given
+    cache_dir : the stage cache shared by the workers ("default": $BALLSCREW_CACHE or ~/.cache/ballscrew)
+    progress : callable(stage, done, total) or None
+
+    Returns a pandas DataFrame, one row per point (see :func:`frame`); ``df.attrs`` holds the notes.
+
+    Raises StudyInputError / SpecError (InputError) for a bad path, value or option, before any work.
+    """
+    from ballscrew import spec as spec_mod
+    from ballscrew.pipeline.cache import default_cache_dir
+
+    s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec
+    plan = make_plan(s, vary, samples, seed)
+    cache = str(default_cache_dir() if cache_dir == "default" else cache_dir) if cache_dir is not None else None
+    if cache is None:
+        raise StudyInputError("cache_dir = None: a sweep shares its meshes through the stage cache; allowed a folder")
+    partial = Partial(out, plan, spec_digest(s)) if out is not None else None
+    rows = partial.open(resume) if partial is not None else {}
+    todo = [i for i in range(len(plan.points)) if i not in rows]
+    t0 = time.perf_counter()
+    own = engine is None
+    eng = Engine(workers, scheduler) if own else engine
+    try:
+        info = eng.describe()
+        record = partial.append if partial is not None else (lambda i, r: None)
+        rows.update(_execute(eng, s, plan, todo, cache, record, progress, len(rows)))
+        df = frame(s, plan, rows)
+        pngs = render_plots(df, plan.paths, plan.method, s.name, eng) if (out is not None and plots) else {}
+    finally:
+        if own:
+            eng.close()
+    meta = _meta(s, plan, df, info, time.perf_counter() - t0, len(todo), cache)
+    if out is not None:
+        write_outputs(out, df, meta, pngs)
+        partial.remove()
+    df.attrs["notes"], df.attrs["meta"] = meta["notes"], meta
+    return df
+
+
+def _meta(spec, plan: Plan, df, engine_info: dict, wall_s: float, ran: int, cache: str) -> dict:
+    failed = int((df["error"] != "").sum())
+    return {
+        "spec": spec.name,
+        "spec_digest": spec_digest(spec),
+        "method": plan.method,
+        "seed": plan.seed,
+        "varied": [{"path": a.path, "values": list(a.values) or None, "bounds": a.bounds} for a in plan.axes],
+        "points": len(plan.points),
+        "failed": failed,
+        "friction_model": pt.friction_model(spec),
+        "notes": pt.friction_notes(spec, plan.points),
+        "engine": engine_info,
+        "points_run": ran,
+        "wall_s": wall_s,
+        "cache_dir": cache,
+        "spec_values": to_dict(spec),
+    }
