@@ -195,12 +195,16 @@ def run_blindtest(
     truth: str = "spec",
     cases=None,
     backend: str = "3d",
+    engine=None,
 ) -> BlindResult:
     """Run the blind check; ``progress(trial)`` is called after every trial (the CLI prints).
 
     ``truth``: "spec" (physical cases through the public pipeline) or "effect" (catalogued effects
     in the forward model on ``backend``).  The diagnosis runs on ``backend``; the 3D diagnosis
-    meshes the spec once for all trials.
+    meshes the spec once for all trials.  Every trial's draws are made first, in the order of
+    the trials, so the trials are independent: with ``engine`` (a
+    :class:`ballscrew.studies.engine.Engine`) each runs as its own task (synthesize and
+    diagnose), the same trials whatever the number of workers, ``progress`` called as they finish.
     """
     kw = dict(diagnose_kw or {})
     kw["backend"] = backend
@@ -210,24 +214,57 @@ def run_blindtest(
         from .forward import DIAGNOSIS_MESH_MM
 
         kw["mesh"] = mesh_spec(spec, size_mm=DIAGNOSIS_MESH_MM[0], nut_size_mm=DIAGNOSIS_MESH_MM[1])
-    rng = np.random.default_rng(seed)
+    planned = plan_blind(spec, truth, effect_ids, per_case, null_trials, seed, cases, backend)
     result = BlindResult(truth=truth)
-    with tempfile.TemporaryDirectory(prefix="blindtest-") as tmp:
-        for k, (case, expected) in enumerate(plan_trials(truth, effect_ids or fx.EFFECT_IDS, per_case, null_trials,
-                                                         rng, cases)):  # fmt: skip
-            t0 = time.perf_counter()
-            trial_seed = int(rng.integers(2**31))
-            value, synth_kw = _hidden(spec, truth, case, rng, backend)
-            folder = Path(tmp) / f"trial_{k:03d}"
-            write_synth(folder, synthesize(spec, seed=trial_seed, truth=truth, **synth_kw))
-            d = diagnose(spec, load_campaign(folder, spec), **kw)
-            right, exact = judge(expected, d.verdict, d.best)
-            trial = Trial(case, expected, value, d.verdict, tuple(d.best), right, exact, _shrink(d, expected),
-                          time.perf_counter() - t0, trial_seed)  # fmt: skip
-            result.trials.append(trial)
+    if engine is None:
+        for p in planned:
+            result.trials.append(run_trial(spec, p, kw))
             if progress is not None:
-                progress(trial)
+                progress(result.trials[-1])
+        return result
+    mesh = kw.pop("mesh", None)
+    mesh = engine.scatter(mesh) if mesh is not None else None
+    futures = {engine.submit(run_trial, spec, p, kw, mesh): k for k, p in enumerate(planned)}
+    index = {f.key: k for f, k in futures.items()}
+    done = {}
+    for fut in engine.as_completed(list(futures)):
+        trial = fut.result()
+        if not isinstance(trial, Trial):  # the engine's TaskFailure: raised as the serial run would
+            raise trial.exception()
+        done[index[fut.key]] = trial
+        if progress is not None:
+            progress(trial)
+    result.trials.extend(done[k] for k in sorted(done))
     return result
+
+
+def plan_blind(spec, truth: str, effect_ids, per_case: int, null_trials: int, seed: int, cases, backend: str):
+    """Every trial's case, expected verdict, hidden change, synthesize keywords and seed, drawn
+    from ``seed`` in the order of the trials."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for case, expected in plan_trials(truth, effect_ids or fx.EFFECT_IDS, per_case, null_trials, rng, cases):
+        trial_seed = int(rng.integers(2**31))
+        value, synth_kw = _hidden(spec, truth, case, rng, backend)
+        out.append({"case": case, "expected": expected, "value": value, "synth_kw": synth_kw, "seed": trial_seed,
+                    "truth": truth})  # fmt: skip
+    return out
+
+
+def run_trial(spec, planned: dict, diagnose_kw: dict, mesh=None) -> Trial:
+    """One trial of :func:`plan_blind`: its campaign synthesized, written, read back and diagnosed."""
+    kw = dict(diagnose_kw)
+    if mesh is not None:
+        kw["mesh"] = mesh
+    t0 = time.perf_counter()
+    case, expected = planned["case"], planned["expected"]
+    with tempfile.TemporaryDirectory(prefix="blindtest-") as tmp:
+        folder = Path(tmp) / "trial"
+        write_synth(folder, synthesize(spec, seed=planned["seed"], truth=planned["truth"], **planned["synth_kw"]))
+        d = diagnose(spec, load_campaign(folder, spec), **kw)
+    right, exact = judge(expected, d.verdict, d.best)
+    return Trial(case, expected, planned["value"], d.verdict, tuple(d.best), right, exact, _shrink(d, expected),
+                 time.perf_counter() - t0, planned["seed"])  # fmt: skip
 
 
 def _hidden(spec, truth: str, case: str, rng, backend: str) -> tuple[dict, dict]:

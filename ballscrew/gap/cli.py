@@ -41,6 +41,27 @@ def _ids(text: str | None):
     return tuple(s.strip() for s in text.split(",") if s.strip()) if text else None
 
 
+def _engine(args):
+    """The study engine of ``--workers`` / ``--scheduler``, or a null context when neither is given
+    (the single-process path)."""
+    import contextlib
+
+    if args.workers is None and args.scheduler is None:
+        return contextlib.nullcontext(None)
+    from ballscrew.studies.engine import Engine
+
+    return Engine(args.workers, args.scheduler)
+
+
+def _add_engine_options(p, what: str) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help=f"run {what} on a Dask LocalCluster of this many worker processes, one thread each "
+                        "(count; None: in this process, unless --scheduler)")  # fmt: skip
+    p.add_argument("--scheduler", default=None,
+                   help=f"run {what} on the existing dask cluster at this address, e.g. tcp://host:8786 (its "
+                        "workers need the stage cache folder shared; None: no cluster)")  # fmt: skip
+
+
 def cmd_diagnose(args) -> int:
     from ballscrew import spec as spec_mod
     from ballscrew.pipeline.outdir import atomic_output_dir
@@ -54,8 +75,9 @@ def cmd_diagnose(args) -> int:
     s = spec_mod.load(args.spec)
     camp = load_campaign(args.measured, s)
     ids = fx.check_ids(_ids(args.effects) or fx.EFFECT_IDS)
-    d = diagnose(s, camp, backend=args.backend, effect_ids=ids, heldout=not args.no_heldout,
-                 progress=stderr_progress())  # fmt: skip
+    with _engine(args) as engine:
+        d = diagnose(s, camp, backend=args.backend, effect_ids=ids, heldout=not args.no_heldout,
+                     progress=stderr_progress(), engine=engine)  # fmt: skip
     with atomic_output_dir(args.out) as tmp:
         write_report(tmp, d, camp, s.name, plots=not args.no_plots)
     print(f"verdict: {d.verdict}" + (f" ({', '.join(d.best)})" if d.best else ""))
@@ -124,10 +146,11 @@ def cmd_blindtest(args) -> int:
         print(f"  {t.case:<16} {value[:60]:<60} -> {t.verdict:<17} {','.join(t.best):<36} "
               f"{'right' if t.right else 'WRONG':<6} shrink {shrink:>6} ({t.seconds:.0f} s)", flush=True)  # fmt: skip
 
-    res = run_blindtest(
-        s, args.per_case, args.null, args.seed, _ids(args.effects), None, progress, truth=args.truth,
-        cases=_ids(args.cases), backend=args.backend,
-    )  # fmt: skip
+    with _engine(args) as engine:
+        res = run_blindtest(
+            s, args.per_case, args.null, args.seed, _ids(args.effects), None, progress, truth=args.truth,
+            cases=_ids(args.cases), backend=args.backend, engine=engine,
+        )  # fmt: skip
     sm = res.summary()
     print(res.table())
     print(f"top-1 accuracy: {100 * sm['top1_accuracy']:.0f} % of {sm['effect_trials']} trials with a catalogued cause "
@@ -166,6 +189,7 @@ def add_subcommands(sub) -> None:
                         "means)")  # fmt: skip
     d.add_argument("--no-plots", action="store_true",
                    help="write report.md and report.json without the residual plots (flag, no unit)")  # fmt: skip
+    _add_engine_options(d, "the 3D backend's operator solves")
     d.set_defaults(func=cmd_diagnose)
 
     s = sub.add_parser("synth", help="write a synthetic measurement campaign with a hidden cause", formatter_class=fmt)
@@ -212,4 +236,5 @@ def add_subcommands(sub) -> None:
     b.add_argument("--effects", help="comma-separated effect ids (truth effect; no unit; None: all)")
     b.add_argument("--backend", choices=backends, default="3d", help="model of the diagnosis (no unit)")
     b.add_argument("--json", help="write the trials and figures to this file (JSON path; None: not written)")
+    _add_engine_options(b, "the trials (each one task: synthesize and diagnose)")
     b.set_defaults(func=cmd_blindtest)

@@ -369,6 +369,7 @@ def diagnose(
     mesh=None,
     scan: int = SCAN,
     progress=None,
+    engine=None,
 ) -> Diagnosis:
     """Diagnose the gap between ``spec``'s model and ``campaign``.
 
@@ -384,10 +385,15 @@ def diagnose(
     mesh : TetMesh, optional, a coarse mesh of ``spec`` for the 3D backend
     scan : start-scan points of each single-effect fit
     progress : callable(stage, done, total), optional
+    engine : a :class:`ballscrew.studies.engine.Engine`, optional: the 3D backend's operator grid
+        (every test at every tabulated operator state, independent solves) is solved on it up
+        front; without one each state is solved here when a fit first needs it
     """
     t0 = time.perf_counter()
     ids = fx.check_ids(effect_ids)
     fm = ForwardModel(spec, campaign, backend, mesh=mesh)
+    if engine is not None and fm.kind == "3d":
+        fm.thermal_model.precompute(engine, ids, progress)
     P = FitProblem(fm, campaign, progress)
     F = _Fitter(P, fm.spec, scan)
     z0 = P.z(None)

@@ -200,33 +200,48 @@ class Thermal3D:
     def _solve_operator(self, test_id: str, op: tuple) -> np.ndarray:
         """The test's state rise [K] and tangent unit responses [K/W] at operator factors ``op``,
         reduced onto the rows, shape (1 + n_sources, n_rows)."""
-        from fem3d.thermal import unit_responses
-
-        key = (test_id, *(round(f, 12) for f in op))
+        key = _op_key(test_id, op)
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        ur = unit_responses(self.mesh, self._problem(test_id, op), tangent=True)
-        if not ur.converged:
-            raise SolveError(f"3d thermal of test {test_id!r} at operator factors {op} did not converge")
+        R = reduced_responses(self.specs[test_id], op, test_id, mesh=self.mesh, rows=self._rows)
         self.n_solves += 1
-        U = np.column_stack([ur.responses_K_per_W.get(n, np.zeros(self.mesh.n_nodes)) for n in SOURCE_NAMES])
-        # row 0: the state's rise at the test's own powers P0; rows 1..: the tangent responses
-        R = np.vstack([self._rows @ ur.state_rise_K, np.asarray(self._rows @ U).T])
-        R.flags.writeable = False
         self._cache[key] = R
         return R
 
     def _problem(self, test_id: str, op: tuple, powers: dict | None = None):
-        from fem3d.problem import problem_from_spec
+        return operator_problem(self.specs[test_id], self.mesh, op, powers)
 
-        cond, conv, table = op
-        return dataclasses.replace(
-            problem_from_spec(self.specs[test_id], self.mesh, sources_W=powers),
-            nut_screw_conductance_factor=cond,
-            convection_factor=conv,
-            nut_table_conductance_factor=table,
-        )
+    def grid_states(self, effect_ids=fx.THERMAL_OPERATOR_EFFECTS) -> list[tuple[str, tuple]]:
+        """(test id, operator factors) of every state the fits of ``effect_ids`` tabulate: each
+        test's nominal operator and, per operator effect among them, its grid (:func:`operator_grid`)."""
+        ops = [(1.0, 1.0, 1.0)]
+        if self.interpolate:
+            for k, eid in enumerate(fx.THERMAL_OPERATOR_EFFECTS):
+                if eid in effect_ids:
+                    for f in operator_grid(eid):
+                        op = [1.0, 1.0, 1.0]
+                        op[k] = float(f)
+                        ops.append(tuple(op))
+        ops = list(dict.fromkeys(ops))
+        return [(t, op) for t in self.specs for op in ops]
+
+    def precompute(self, engine, effect_ids=fx.THERMAL_OPERATOR_EFFECTS, progress=None) -> int:
+        """Solve the states of :meth:`grid_states` not yet in the cache on ``engine`` (a
+        :class:`ballscrew.studies.engine.Engine`: each state an independent task) and fill the
+        cache with them; returns the number solved.  The fits then find every tabulated state
+        there, as if solved here one by one."""
+        todo = [(t, op) for t, op in self.grid_states(effect_ids) if _op_key(t, op) not in self._cache]
+        if not todo:
+            return 0
+        items = [(self.specs[t], op, t) for t, op in todo]
+        shared = {"mesh": self.mesh, "rows": self._rows}
+        out = engine.map(reduced_responses, items, shared=shared, progress=progress, label="operator solves")
+        for (t, op), R in zip(todo, out):
+            R.flags.writeable = False
+            self._cache[_op_key(t, op)] = R
+        self.n_solves += len(todo)
+        return len(todo)
 
     def exact(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
         """The nonlinear 3D solve at this state (h iterated, not linearised), read on the same rows."""
@@ -290,6 +305,39 @@ class Thermal3D:
         rows = np.flatnonzero(self.campaign.temperatures.test_id == test_id)
         means = {p: float(T[self._part_row0 + k]) for k, p in enumerate(self.mesh.part_names)}
         return TestTemperatures(beam, T[self._sensor_row[rows]], means, profiles)
+
+
+def _op_key(test_id: str, op: tuple) -> tuple:
+    return (test_id, *(round(f, 12) for f in op))
+
+
+def operator_problem(spec, mesh, op: tuple, powers: dict | None = None):
+    """The 3D thermal problem of a test's spec at operator factors ``op`` (nut-screw conductance,
+    convection, nut-table conductance)."""
+    from fem3d.problem import problem_from_spec
+
+    cond, conv, table = op
+    return dataclasses.replace(
+        problem_from_spec(spec, mesh, sources_W=powers),
+        nut_screw_conductance_factor=cond,
+        convection_factor=conv,
+        nut_table_conductance_factor=table,
+    )
+
+
+def reduced_responses(spec, op: tuple, test_id: str = "", *, mesh, rows) -> np.ndarray:
+    """A test's state rise [K] and tangent unit responses [K/W] at operator factors ``op``,
+    reduced by the sparse ``rows``, shape (1 + n_sources, n_rows) (one independent solve)."""
+    from fem3d.thermal import unit_responses
+
+    ur = unit_responses(mesh, operator_problem(spec, mesh, op), tangent=True)
+    if not ur.converged:
+        raise SolveError(f"3d thermal of test {test_id!r} at operator factors {op} did not converge")
+    U = np.column_stack([ur.responses_K_per_W.get(n, np.zeros(mesh.n_nodes)) for n in SOURCE_NAMES])
+    # row 0: the state's rise at the test's own powers P0; rows 1..: the tangent responses
+    R = np.vstack([rows @ ur.state_rise_K, np.asarray(rows @ U).T])
+    R.flags.writeable = False
+    return R
 
 
 def _part_mean_operator(mesh):
