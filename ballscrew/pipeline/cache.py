@@ -12,6 +12,7 @@ import json
 import os
 import shutil
 import tempfile
+from collections import OrderedDict
 from pathlib import Path
 
 from ballscrew.spec._fields import to_dict
@@ -75,10 +76,30 @@ def stage_key(spec, stage: str, sections: tuple[str, ...]) -> str:
 
 
 class StageCache:
-    """Folder-per-entry cache: ``root/<stage>/<key>/``."""
+    """Folder-per-entry cache: ``root/<stage>/<key>/``.
 
-    def __init__(self, root: str | Path | None):
+    ``keep_loaded``: :meth:`load` keeps the objects it loaded last (a study runs many points on
+    one mesh in one process); they are shared, not copied, so a caller must not modify them.
+    """
+
+    KEEP = 2  # loaded objects kept with keep_loaded
+
+    def __init__(self, root: str | Path | None, keep_loaded: bool = False):
         self.root = Path(root) if root is not None else None
+        self.keep_loaded = keep_loaded
+        self._loaded: OrderedDict = OrderedDict()
+
+    def load(self, entry: Path, loader):
+        """``loader(entry)``; with ``keep_loaded`` the object loaded before from ``entry``."""
+        if not self.keep_loaded:
+            return loader(entry)
+        key = str(entry)
+        if key not in self._loaded:
+            self._loaded[key] = loader(entry)
+            while len(self._loaded) > self.KEEP:
+                self._loaded.popitem(last=False)
+        self._loaded.move_to_end(key)
+        return self._loaded[key]
 
     def lookup(self, stage: str, key: str) -> Path | None:
         if self.root is None:

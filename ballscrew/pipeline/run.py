@@ -115,7 +115,7 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
     if entry is not None:
         hits["cad"] = hits["mesh"] = True
         with clock.stage("mesh"):
-            mesh = load_npz(entry / "mesh.npz")
+            mesh = cache.load(entry, lambda e: load_npz(e / "mesh.npz"))
         return mesh, entry / "assembly.step", entry / "mesh.msh"
     hits["cad"] = hits["mesh"] = False
 
@@ -297,7 +297,8 @@ def run(
     ----------
     spec : Spec or path
     out : folder for the outputs of DESIGN 4, replaced atomically (None: compute only)
-    cache_dir : stage cache folder; "default" = $BALLSCREW_CACHE or ~/.cache/ballscrew; None = off
+    cache_dir : stage cache folder; "default" = $BALLSCREW_CACHE or ~/.cache/ballscrew; None = off; or a
+        :class:`~ballscrew.pipeline.cache.StageCache`
     force : recompute every stage, ignoring the cache
     progress : callable(stage, status, seconds) or None
     render : write the off-screen 3D view (pyvista)
@@ -308,7 +309,9 @@ def run(
     StageError : a stage failed or did not converge (the stage is named); nothing is written
     """
     s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec  # bad input fails first
-    cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    if not isinstance(cache_dir, StageCache):
+        cache_dir = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    cache = cache_dir
     clock = _Clock(progress)
     hits: dict = {}
 

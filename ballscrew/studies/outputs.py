@@ -16,7 +16,7 @@ GROUPS = (
     ("heat", "heat input", r"^(heat_input_W|friction_heat_W)$"),
     ("temperature", "peak and mean temperature per part", r"_T_(max|mean)_C$"),
     ("preload", "preload per nut after the thermal load", r"_preload_thermal_N$"),
-    ("stiffness", "secant and tangent stiffness at the load steps", r"_(secant|tangent)_N_per_um_at_"),
+    ("stiffness", "stiffness at the first and last load step", r"_(secant|tangent)_N_per_um_at_"),
     ("positioning", "thermal positioning error of the table", r"^table_error_"),
 )
 
@@ -44,7 +44,7 @@ def plot_against(path: str, columns: list[str], title: str, df, paths: list[str]
         for key, g in groups:
             g = g.sort_values(path)
             key = key if isinstance(key, tuple) else (key,)
-            label = ", ".join(f"{o.rsplit('.', 1)[-1]}={v:g}" for o, v in zip(others, key)) if grid else None
+            label = ", ".join(f"{o}={v:g}" for o, v in zip(others, key)) if grid else None
             ax.plot(g[path].to_numpy(float), g[col].to_numpy(float), "o-" if grid else "o", ms=3, lw=1, label=label)
         ax.set_title(col, fontsize=8)
         ax.set_xlabel(path, fontsize=8)
@@ -68,11 +68,15 @@ def plot_jobs(df, paths: list[str], spec_name: str) -> list[tuple[str, str, list
     output group and varied field (none without a successful point)."""
     if not (df["error"] == "").any():
         return []
+    steps = list(dict.fromkeys(c.rsplit("_at_", 1)[1] for c in df.columns if "_tangent_N_per_um_at_" in c))
+    steps = [f"_at_{s}" for s in steps] or ["-"]
     numeric = [c for c in df.columns if c not in ("point", "friction_model", "error", *paths)]
     jobs = []
     for path in paths:
         for stem, title, pattern in GROUPS:
             cols = [c for c in numeric if re.search(pattern, c) and np.isfinite(df[c].to_numpy(float)).any()]
+            if stem == "stiffness":  # sweep.csv has every load step; the plots the ends of the curve
+                cols = [c for c in cols if c.endswith((steps[0], steps[-1]))]
             if cols:
                 jobs.append((f"sweep_{stem}_vs_{_slug(path)}.png", path, cols, f"{spec_name}: {title} against {path}"))
     return jobs

@@ -70,12 +70,21 @@ def row_of(result) -> dict:
     return {k: (np.nan if v is None else (v if isinstance(v, str) else float(v))) for k, v in row.items()}
 
 
+_CACHES: dict = {}  # cache folder -> StageCache of this process, keeping its last meshes loaded
+
+
 def run_point(spec, cache_dir, mesh_key=None) -> dict:
     """The row of one point: :func:`ballscrew.run` on ``spec`` with the stage cache ``cache_dir``
-    (``mesh_key``, the key of the mesh built for its geometry, only orders the task after it)."""
+    (``mesh_key``, the key of the mesh built for its geometry, only orders the task after it).
+
+    The process keeps the meshes it loaded from the cache, so the points of a geometry that run
+    in one worker share one mesh object and the assembly pieces built on it (the same numbers:
+    the mesh is the cache entry's, the pieces depend on the mesh alone)."""
+    from ballscrew.pipeline.cache import StageCache
     from ballscrew.pipeline.run import run
 
-    return row_of(run(spec, cache_dir=cache_dir, render=False))
+    cache = _CACHES.setdefault(str(cache_dir), StageCache(cache_dir, keep_loaded=True))
+    return row_of(run(spec, cache_dir=cache, render=False))
 
 
 def friction_notes(spec, points) -> list[str]:
