@@ -52,7 +52,8 @@ def cmd_sweep(args) -> int:
     eng = meta["engine"]
     n = meta["points"]
     print(f"wrote {args.out}/sweep.csv: {n} point{'s' if n != 1 else ''} ({meta['failed']} failed), "
-          f"{meta['points_run']} run on {eng['workers']} workers in {meta['wall_s']:.1f} s; "
+          f"{meta['points_run']} run on {eng['workers']} worker{'s' if eng['workers'] != 1 else ''} in "
+          f"{meta['wall_s']:.1f} s; "
           f"friction model {meta['friction_model']}")  # fmt: skip
     return 0
 

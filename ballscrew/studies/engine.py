@@ -114,6 +114,9 @@ class Engine:
         from dask.distributed import Client, LocalCluster
 
         workers = check_workers(workers)
+        # the scheduler of a LocalCluster runs in this process and logs its life at INFO
+        logger = logging.getLogger("distributed")
+        logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
         self._cluster = None
         if scheduler is not None:
             self.client = _connect(scheduler, workers)
