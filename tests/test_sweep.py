@@ -218,3 +218,14 @@ def test_a_complete_cache_entry_is_kept_when_another_process_stores_the_same_key
     assert first == again == cache.lookup("mesh", "k")
     assert (first / "a.txt").read_text() == "first"
     assert [p.name for p in (tmp_path / "mesh").iterdir()] == ["k"]
+
+
+def test_a_partial_folder_without_rows_does_not_block_the_next_sweep(coarse, tmp_path):
+    """A sweep stopped before its first row (the engine did not start, Ctrl-C at once) leaves
+    nothing to resume: the next one starts afresh."""
+    from ballscrew.studies.sweep import Partial, spec_digest
+
+    plan = make_plan(coarse, {"preload.force_N": "3000,4000"})
+    Partial(tmp_path / "out", plan, spec_digest(coarse)).open(resume=False)
+    assert (tmp_path / "out.partial" / "rows.jsonl").exists()
+    assert Partial(tmp_path / "out", plan, spec_digest(coarse)).open(resume=False) == {}

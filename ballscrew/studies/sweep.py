@@ -60,6 +60,8 @@ class Partial:
     def open(self, resume: bool) -> dict:
         """The finished rows (index -> row) to keep; creates the folder for a fresh sweep."""
         rows_file = self.folder / "rows.jsonl"
+        if self.folder.exists() and not (rows_file.exists() and rows_file.stat().st_size):
+            shutil.rmtree(self.folder)  # a sweep stopped before its first row: nothing to keep
         if self.folder.exists() and not resume:
             raise StudyInputError(f"{self.folder} holds the finished points of an interrupted sweep; allowed: "
                                   "--resume (resume=True) to continue it, or remove the folder")  # fmt: skip
