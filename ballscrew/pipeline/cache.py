@@ -14,6 +14,7 @@ import json
 import logging
 import os
 import shutil
+from collections import OrderedDict
 from pathlib import Path
 
 from ballscrew import jsonio, scratch, signals
@@ -100,13 +101,21 @@ class StageCache:
     An entry is complete when its ``COMPLETE`` file lists the SHA-256 of each of its files; an
     entry without it, with a file missing or changed, or one its reader fails on is a miss: it is
     removed and recomputed.  A cache folder that cannot be written is used read-only (a warning).
+    Several processes may share the cache (the workers of a study).
+
+    ``keep_loaded``: :meth:`load` keeps the objects it loaded last (a study runs many points on
+    one mesh in one process); they are shared, not copied, so a caller must not modify them.
     """
 
-    def __init__(self, root: str | Path | None):
+    KEEP = 2  # loaded objects kept with keep_loaded
+
+    def __init__(self, root: str | Path | None, keep_loaded: bool = False):
         self.root = Path(root) if root is not None else None
         self.writable = self.root is not None and _can_write(self.root)
         if self.root is not None and not self.writable:
             log.warning("stage cache %s is not writable: reusing its entries, storing none", self.root)
+        self.keep_loaded = keep_loaded
+        self._loaded: OrderedDict = OrderedDict()
 
     def lookup(self, stage: str, key: str) -> Path | None:
         """The entry's folder if it is complete and intact, else None."""
@@ -126,16 +135,27 @@ class StageCache:
         return p
 
     def load(self, stage: str, key: str, reader):
-        """``reader(entry)`` of an intact entry; None (and the entry removed) if it fails."""
+        """``reader(entry)`` of an intact entry; None (and the entry removed) if it fails.
+
+        With ``keep_loaded`` the object read before for the same entry (the key fixes its content).
+        """
+        if self.keep_loaded and (stage, key) in self._loaded:
+            self._loaded.move_to_end((stage, key))
+            return self._loaded[stage, key]
         entry = self.lookup(stage, key)
         if entry is None:
             return None
         try:
-            return reader(entry)
+            obj = reader(entry)
         except Exception as exc:  # an unreadable entry is a miss, never a failed run
             log.warning("cache entry %s unreadable (%s: %s): recomputing it", entry, type(exc).__name__, exc)
             self.discard(stage, key)
             return None
+        if self.keep_loaded:
+            self._loaded[stage, key] = obj
+            while len(self._loaded) > self.KEEP:
+                self._loaded.popitem(last=False)
+        return obj
 
     def discard(self, stage: str, key: str) -> None:
         """Remove an entry (moved aside first, so a reader never sees half of it)."""
@@ -151,7 +171,9 @@ class StageCache:
         """Call ``write(folder)`` into a temporary folder and publish it as the entry.
 
         Returns the entry, or None when there is no cache, it is read-only or storing failed
-        (logged; the run goes on without the entry).
+        (logged; the run goes on without the entry).  Several processes may share the cache (the
+        workers of a study): an intact entry of the same key is never replaced, as another process
+        may be reading it and the key fixes its content; the first one published wins.
         """
         if not self.writable:
             return None
@@ -169,12 +191,11 @@ class StageCache:
             sums = {f.name: _sha256(f) for f in sorted(tmp.iterdir()) if f.is_file()}
             jsonio.write(tmp / "COMPLETE", sums)
             with signals.deferred():
-                if final.exists():
-                    self.discard(stage, key)
-                try:
-                    os.replace(tmp, final)
-                except OSError:  # another process published the same entry meanwhile: keep theirs
-                    shutil.rmtree(tmp, ignore_errors=True)
+                if self.lookup(stage, key) is None:  # absent, or a broken leftover (removed by lookup)
+                    try:
+                        os.replace(tmp, final)
+                    except OSError:  # another process published the same entry meanwhile: keep theirs
+                        pass
         except KeyboardInterrupt:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -182,4 +203,5 @@ class StageCache:
             shutil.rmtree(tmp, ignore_errors=True)
             log.warning("stage cache %s: storing %s/%s failed (%s: %s)", self.root, stage, key, type(exc).__name__, exc)
             return None
+        shutil.rmtree(tmp, ignore_errors=True)
         return final

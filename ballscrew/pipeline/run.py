@@ -311,7 +311,8 @@ def run(
     spec : Spec or path
     out : folder for the outputs of docs/formats.md, replaced atomically (None: compute only); only a new,
         empty or previous output folder is replaced (:mod:`pipeline.outdir`)
-    cache_dir : stage cache folder; "default" = $BALLSCREW_CACHE or ~/.cache/ballscrew; None = off
+    cache_dir : stage cache folder; "default" = $BALLSCREW_CACHE or ~/.cache/ballscrew; None = off; or a
+        :class:`~ballscrew.pipeline.cache.StageCache`
     force : recompute every stage, ignoring the cache
     progress : callable(stage, status, seconds) or None
     render : write the off-screen 3D view (pyvista)
@@ -323,7 +324,10 @@ def run(
     StageError : a stage failed or did not converge (the stage is named); nothing is written
     """
     s = spec_mod.load(spec) if isinstance(spec, (str, Path)) else spec  # bad input fails first
-    cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    if isinstance(cache_dir, StageCache):
+        cache = cache_dir
+    else:
+        cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
     inputs = (spec if isinstance(spec, (str, Path)) else None, cache.root)
     if out is not None:
         check_target(out, inputs)  # a folder that must not be replaced fails before the computation
@@ -332,6 +336,18 @@ def run(
 
     with scratch_mod.temporary_directory("ballscrew-run-") as scratch:
         return _run(s, out, cache, force, clock, hits, render, scratch, inputs)
+
+
+def prepare_mesh(spec, cache_dir="default") -> str:
+    """Build the CAD assembly and the mesh of ``spec`` into the stage cache unless they are there;
+    returns the mesh's cache key.  For studies: the points sharing a geometry then find their mesh
+    in the cache, and :func:`run` of each gives the numbers of a run on its own."""
+    cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
+    if cache.root is None:
+        raise ValueError("prepare_mesh needs a cache folder")
+    with scratch_mod.temporary_directory("ballscrew-mesh-") as scratch:
+        _stage_mesh(spec, cache, False, _Clock(None), {}, scratch)
+    return stage_key(spec, "mesh", MESH_SECTIONS)
 
 
 def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) -> RunResult:
