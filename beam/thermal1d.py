@@ -434,10 +434,8 @@ def _line_sources(spec, net: PartNetwork, powers: dict, nut_share) -> list:
             continue
         x = net.bars[bar].x_m
         x = x[(x >= a - 1e-12) & (x <= b + 1e-12)]
-        frac = np.array([
-            np.trapezoid(fsrc.screw_zone_density_per_m(spec, s, nut_share), s)
-            for s in (np.linspace(x0, x1, 17) for x0, x1 in zip(x[:-1], x[1:]))
-        ])  # fmt: skip
+        s = np.linspace(x[:-1], x[1:], 17, axis=1)  # 17 quadrature points per cell, shape (cells, 17)
+        frac = np.trapezoid(fsrc.screw_zone_density_per_m(spec, s, nut_share), s, axis=1)
         frac /= frac.sum()  # the cells' quadrature of the kinked density: all of P goes in
         out += [LineSource(name, bar, x0, x1, P * f) for x0, x1, f in zip(x[:-1], x[1:], frac) if f > 0]
     return out

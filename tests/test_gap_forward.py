@@ -31,6 +31,12 @@ def m1(bench_spec, camp):
 
 
 @pytest.fixture(scope="module")
+def m1_direct(bench_spec, camp):
+    """The 1D model solving every operator state directly (no interpolation over the grid)."""
+    return ForwardModel(bench_spec, camp, "1d", interpolate=False)
+
+
+@pytest.fixture(scope="module")
 def m3(bench_spec, camp, coarse_bench_mesh):
     return ForwardModel(bench_spec, camp, "3d", mesh=coarse_bench_mesh)
 
@@ -104,22 +110,23 @@ def test_fixture_growth_and_offset_shift_the_reading_by_closed_forms(m1, camp, b
         ({"heat_partition": {"nut_share": 0.3}}, "operation.heat_partition_nut", 0.3, 0.1),
     ],
 )
-def test_thermal_effects_equal_their_spec_fields(bench_spec, camp, m1, effects, field, value, rtol):
-    """An effect in the forward model equals the spec with the physical field changed (1D).  The
-    operator factors solve their own state, so they agree to round-off; the source effects keep h
+def test_thermal_effects_equal_their_spec_fields(bench_spec, camp, m1_direct, effects, field, value, rtol):
+    """An effect in the forward model equals the spec with the physical field changed (1D, each
+    operator state solved directly).  The operator factors solve their own state, so they agree to
+    round-off; the source effects keep h
     frozen at the nominal state, so they agree to the secant's first-order error (6 % of the
     change for all the screw heat under the ball zones), and to 1e-6 K once the model is made
     exact at the state (:meth:`ForwardModel.linearised`)."""
     t = _test(camp)
-    a = m1.temperatures(t, fx.effect_inputs(effects))
+    a = m1_direct.temperatures(t, fx.effect_inputs(effects))
     m = ForwardModel(bench_spec.with_value(field, value), camp, "1d")
     b = m.temperatures(t, fx.effect_inputs(None))
-    base = m1.temperatures(t, fx.effect_inputs(None))
+    base = m1_direct.temperatures(t, fx.effect_inputs(None))
     change = max(np.max(np.abs(a.beam[c] - base.beam[c])) for c in a.beam)
     assert change > 0.02  # not nil
     assert max(np.max(np.abs(a.beam[c] - b.beam[c])) for c in a.beam) <= rtol * change
-    with m1.linearised(effects):
-        e = m1.temperatures(t, fx.effect_inputs(effects))
+    with m1_direct.linearised(effects):
+        e = m1_direct.temperatures(t, fx.effect_inputs(effects))
     assert max(np.max(np.abs(e.beam[c] - b.beam[c])) for c in e.beam) < 1e-6
 
 
@@ -183,6 +190,21 @@ def test_interpolated_responses_match_direct_solves_off_grid(m3, camp, eid, fact
     dP = np.zeros(interp.shape[0] - 1)
     dP[SOURCE_NAMES.index("table_heat")] = 5.0  # 5 W of table heat on top of it
     assert np.max(np.abs(dP @ (interp[1:] - direct[1:]))) < 5e-3
+
+
+@pytest.mark.parametrize("eid, factor", [("contact_conductance", 0.7), ("convection", 1.7), ("table_contact", 0.3)])
+def test_interpolated_1d_responses_match_direct_solves_off_grid(m1, camp, eid, factor):
+    """The 1D model's spline over the operator grid against a direct solve between grid points,
+    at the test's own heat and 5 W of table heat on top: far below the noise (0.05 K)."""
+    t = _test(camp)
+    op = [1.0, 1.0, 1.0]
+    op[fx.THERMAL_OPERATOR_EFFECTS.index(eid)] = factor
+    interp = m1.thermal_model.responses(t.id, tuple(op))
+    direct = m1.thermal_model._solve_operator(t.id, tuple(op))
+    P = {**heat_sources_W(m1._specs[t.id]), "table_heat": 5.0}
+    a, b = interp.fields(P, 20.0), direct.fields(P, 20.0)
+    assert max(np.max(np.abs(a[p][1] - b[p][1])) for p in a) < 5e-3
+    assert max(np.max(np.abs(a[p][1] - 20.0)) for p in a) > 1.0  # not nil
 
 
 def test_beam_solves_are_reused_for_unchanged_temperatures(m1, camp):

@@ -86,7 +86,7 @@ class ForwardModel:
         a mesh of the spec to reuse (3D); default one at ``mesh_mm``.
     mesh_mm : (size, nut size) of the 3D mesh [mm]
     interpolate : bool
-        3D: interpolate the operator factors over their grid (for fits) or solve each directly.
+        interpolate the operator factors over their grid (for fits) or solve each directly.
     thermal_model : an existing thermal stage to share (a nuisance that leaves the thermal spec alone)
     """
 
@@ -120,7 +120,7 @@ class ForwardModel:
             self.thermal_model = thermal_model
             self.mesh = getattr(thermal_model, "mesh", None)
         elif thermal == "1d":
-            self.thermal_model = Thermal1D(self.spec, self._specs, self._layouts, campaign)
+            self.thermal_model = Thermal1D(self.spec, self._specs, self._layouts, campaign, interpolate)
         else:
             if any(t.nut_position_mm is not None for t in campaign.tests):
                 raise InputError("3d backend: tests with nut_position_mm need one mesh per position; use '1d'")

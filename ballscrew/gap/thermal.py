@@ -96,20 +96,26 @@ def operator_grid(effect_id: str, per_side: int = GRID_PER_SIDE) -> np.ndarray:
 
 
 class Thermal1D:
-    """The 1D thermal model per test, h frozen at the test's operating point (section means only)."""
+    """The 1D model per test, h frozen at the test's operating point (section means only).
+
+    As the 3D model, the operator factors are tabulated on :func:`operator_grid` and the unit
+    responses interpolated by a cubic spline in log(factor) when one factor is off nominal
+    (``interpolate``); the network's unknowns are the same at every factor."""
 
     name = "1d"
     reads_points = False
 
-    def __init__(self, spec, specs: dict, layouts: dict, campaign):
+    def __init__(self, spec, specs: dict, layouts: dict, campaign, interpolate: bool = True):
         self.spec, self.specs, self.layouts, self.campaign = spec, specs, layouts, campaign
+        self.interpolate = bool(interpolate)
         self.n_solves = 0
         self._cache: dict = {}
+        self._splines: dict = {}
 
-    def responses(self, test_id: str, op: tuple):
+    def _solve_operator(self, test_id: str, op: tuple):
         from beam import thermal1d
 
-        key = (test_id, *(round(f, 12) for f in op))
+        key = _op_key(test_id, op)
         if key not in self._cache:
             cond, conv, table = op
             s = self.specs[test_id]
@@ -124,6 +130,31 @@ class Thermal1D:
             self.n_solves += 1
             self._cache[key] = r
         return self._cache[key]
+
+    def _spline(self, test_id: str, k: int):
+        from scipy.interpolate import CubicSpline
+
+        key = (test_id, k)
+        if key not in self._splines:
+            g = operator_grid(fx.THERMAL_OPERATOR_EFFECTS[k])
+            thetas = []
+            for f in g:
+                op = [1.0, 1.0, 1.0]
+                op[k] = float(f)
+                thetas.append(self._solve_operator(test_id, tuple(op)).responses.theta_K_per_W)
+            self._splines[key] = CubicSpline(np.log(g), np.stack(thetas), axis=0)
+        return self._splines[key]
+
+    def responses(self, test_id: str, op: tuple):
+        """The test's unit responses at ``op``: interpolated when one factor is off nominal, else solved."""
+        off = [k for k, f in enumerate(op) if f != 1.0]
+        if self.interpolate and len(off) == 1:
+            sp = self._spline(test_id, off[0])
+            lf = np.log(op[off[0]])
+            if sp.x[0] <= lf <= sp.x[-1]:  # no extrapolation
+                r = self._solve_operator(test_id, (1.0, 1.0, 1.0))
+                return dataclasses.replace(r, responses=dataclasses.replace(r.responses, theta_K_per_W=sp(lf)))
+        return self._solve_operator(test_id, tuple(op))
 
     def __call__(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
         return self._temps(test_id, self.responses(test_id, eff.operator).fields(powers, air_C))
