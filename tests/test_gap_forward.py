@@ -207,6 +207,23 @@ def test_interpolated_1d_responses_match_direct_solves_off_grid(m1, camp, eid, f
     assert max(np.max(np.abs(a[p][1] - 20.0)) for p in a) > 1.0  # not nil
 
 
+def test_a_logged_curve_is_solved_on_a_grid_and_interpolated(m1, camp):
+    """60 measured forces (a logged curve) against the beam solved at each of them directly (in
+    chunks small enough to be solved as given): within 1e-6 um (measured 4e-9 um)."""
+    from ballscrew.gap.forward import BEAM_GRID_STEPS
+
+    t = _test(camp)
+    eff = fx.effect_inputs(None)
+    temps = m1.temperatures(t, eff)
+    F = np.linspace(-3000.0, 0.0, 60)
+    u, pre = m1.structural(t, eff, temps, F)
+    chunks = np.array_split(F, 4)
+    assert max(c.size for c in chunks) <= BEAM_GRID_STEPS < F.size
+    direct = np.concatenate([m1.structural(t, eff, temps, c)[0] for c in chunks])
+    assert np.max(np.abs(u - direct)) < 1e-6
+    assert np.ptp(direct) > 2.0  # a real curve, not flat
+
+
 def test_beam_solves_are_reused_for_unchanged_temperatures(m1, camp):
     t = _test(camp)
     F = camp.displacement.force_N[camp.displacement.test_id == t.id]

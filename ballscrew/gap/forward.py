@@ -45,6 +45,11 @@ log = logging.getLogger(__name__)
 BACKENDS = ("1d", "3d")
 DIAGNOSIS_MESH_MM = (14.0, 6.0)  # (size, nut size) of the diagnosis's coarse 3D mesh
 DIAGNOSIS_THERMAL_INCREMENTS = 2
+#: load steps the beam model solves per test at most; a test with more distinct measured forces
+#: (a logged curve) is solved on this many evenly spaced forces over its range and its readings
+#: interpolated by a cubic spline (the contact is elastic, the curve smooth), so the cost of a
+#: campaign does not grow with its sampling rate
+BEAM_GRID_STEPS = 25
 
 
 @dataclass(frozen=True)
@@ -70,6 +75,16 @@ class Prediction:
 def campaign_spec(spec, campaign: Campaign):
     """``spec`` with the campaign's sensor layout (tests.toml ``[sensors]``) when it has one."""
     return spec if campaign.sensors is None else spec.replace(sensors=campaign.sensors)
+
+
+def beam_forces_N(force_N: np.ndarray) -> np.ndarray:
+    """The load steps the beam solves for the measured forces ``force_N`` of one test: the forces
+    themselves (the same array), or :data:`BEAM_GRID_STEPS` evenly spaced over their range when
+    they hold more distinct values, in the order of increasing magnitude (small increments)."""
+    if np.unique(force_N).size <= BEAM_GRID_STEPS:
+        return force_N
+    grid = np.linspace(force_N.min(), force_N.max(), BEAM_GRID_STEPS)
+    return grid[np.argsort(np.abs(grid), kind="stable")]
 
 
 class ForwardModel:
@@ -265,10 +280,16 @@ class ForwardModel:
         from beam.sensor import fixture_growth_um, reading_um, sensor_points_mm
 
         force = np.asarray(force_N, dtype=float)
-        res = self._beam(t, eff, temps.beam, force)
+        grid = beam_forces_N(force)
+        res = self._beam(t, eff, temps.beam, grid)
         s = self._specs[t.id]
         x_n, x_s = sensor_points_mm(s)
         u = reading_um(res.node_x_mm, res.node_displacement_um, x_n, x_s + eff.sensor_dx_mm)
+        if grid is not force:
+            from scipy.interpolate import CubicSpline
+
+            order = np.argsort(grid)
+            u = CubicSpline(grid[order], u[order])(force)
         T_own, T_part = self.fixture_temperature_C(t, temps, eff)
         zero = s.sensors.displacement.offset_um + eff.sensor_offset_um
         zero += fixture_growth_um(s, T_own - self.T_ref_C)

@@ -19,8 +19,8 @@ column once; a line number is the physical line where the record starts.  Limits
 of a campaign stays bounded (the diagnosis's model covariance is dense in the observations):
 
 - at most :data:`MAX_ROWS` (2000) data rows per CSV file, :data:`MAX_BYTES` (20 MB) per file and
-  :data:`MAX_TESTS` (100) tests (2000 temperatures and 2000 load steps of 4 tests: 48 s and
-  0.65 GB for the reduced diagnosis without held-out tests on a 2-core machine);
+  :data:`MAX_TESTS` (100) tests (1999 temperatures and 1999 load steps of 4 tests: 112 s and
+  1.3 GB for the 1D diagnosis without held-out tests on a 2-core machine, benchmarks/rowlimit.py);
 - ``std_C`` in [1e-4, 10] K and ``std_um`` in [1e-4, 100] um (a std below 1e-4 would weigh one
   reading as 1e8 others, above it is no measurement);
 - ``T_C`` in [-50, 250] C, ``displacement_um`` in [-1000, 1000] um (a displacement probe's
