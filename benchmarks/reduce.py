@@ -65,6 +65,40 @@ def best_of(n, fn):
     return min(wall), min(cpu), out
 
 
+def _mesh(h_mm: float, cache):
+    """The cylinder's points [m] and tetrahedra, from ``cache`` if it exists; and the time to get them."""
+    t0 = time.perf_counter()
+    if cache and Path(cache).exists():
+        with np.load(cache) as f:
+            points, tets = f["points_m"], f["tets"]
+    else:
+        points, tets = mesh_cylinder(h_mm * 1e-3)
+        if cache:
+            np.savez(cache, points_m=points, tets=tets)
+    return points, tets, time.perf_counter() - t0
+
+
+def _loops(points, tets, T, part, xs, sub, res):
+    """Wall and CPU time of the plain loop over planes (and its largest difference from the
+    vectorised means), and of the loop with the tetrahedra's extents precomputed, each measured on
+    the planes ``sub`` and scaled to all of ``xs``."""
+    scale = xs.size / sub.size
+    t0, c0 = time.perf_counter(), time.process_time()
+    loop = [reduce_field(points, tets, T, part, ("screw",), {"screw": xs[[i]]}) for i in sub]
+    plain = ((time.perf_counter() - t0) * scale, (time.process_time() - c0) * scale)
+    diff = max(abs(r.T_mean_C[0] - res.T_mean_C[i]) for r, i in zip(loop, sub))
+    # a leaner loop: the tetrahedra's x-extents computed once, then per plane a mask over all of
+    # them and the same cut on the hits
+    t0, c0 = time.perf_counter(), time.process_time()
+    tx = points[tets, 0]
+    xmin, xmax = tx.min(axis=1), tx.max(axis=1)
+    for i in sub:
+        hit = np.flatnonzero((xmin <= xs[i]) & (xmax >= xs[i]))
+        reduce_field(points, tets[hit], T, part[hit], ("screw",), {"screw": xs[[i]]})
+    masked = ((time.perf_counter() - t0) * scale, (time.process_time() - c0) * scale)
+    return (*plain, diff), masked
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--h-mm", type=float, default=1.55, help="gmsh element size [mm]")
@@ -73,15 +107,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cache", help="an .npz file to keep the mesh in between runs (read if it exists)")
     args = ap.parse_args(argv)
 
-    t0 = time.perf_counter()
-    if args.cache and Path(args.cache).exists():
-        with np.load(args.cache) as f:
-            points, tets = f["points_m"], f["tets"]
-    else:
-        points, tets = mesh_cylinder(args.h_mm * 1e-3)
-        if args.cache:
-            np.savez(args.cache, points_m=points, tets=tets)
-    t_mesh = time.perf_counter() - t0
+    points, tets, t_mesh = _mesh(args.h_mm, args.cache)
     part = np.zeros(len(tets), dtype=np.int64)
     rng = np.random.default_rng(0)
     xs = np.unique(np.concatenate([[0.0, L_M], rng.uniform(0, L_M, args.planes - 2)]))
@@ -104,21 +130,7 @@ def main(argv=None) -> int:
     )
 
     sub = np.sort(rng.choice(xs.size, min(args.loop_planes, xs.size), replace=False))
-    t0, c0 = time.perf_counter(), time.process_time()
-    loop = [reduce_field(points, tets, T, part, ("screw",), {"screw": xs[[i]]}) for i in sub]
-    t_loop = (time.perf_counter() - t0) * xs.size / sub.size
-    c_loop = (time.process_time() - c0) * xs.size / sub.size
-    diff = max(abs(r.T_mean_C[0] - res.T_mean_C[i]) for r, i in zip(loop, sub))
-    # a leaner loop: the tetrahedra's x-extents computed once, then per plane a mask over all of
-    # them and the same cut on the hits
-    t0, c0 = time.perf_counter(), time.process_time()
-    tx = points[tets, 0]
-    xmin, xmax = tx.min(axis=1), tx.max(axis=1)
-    for i in sub:
-        hit = np.flatnonzero((xmin <= xs[i]) & (xmax >= xs[i]))
-        reduce_field(points, tets[hit], T, part[hit], ("screw",), {"screw": xs[[i]]})
-    t_mask = (time.perf_counter() - t0) * xs.size / sub.size
-    c_mask = (time.process_time() - c0) * xs.size / sub.size
+    (t_loop, c_loop, diff), (t_mask, c_mask) = _loops(points, tets, T, part, xs, sub, res)
     print(
         f"plain loop over planes:   {t_loop:.1f} s wall, {c_loop:.1f} s CPU (measured on {sub.size} "
         f"planes, scaled to {xs.size})"
