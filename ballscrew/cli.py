@@ -85,22 +85,36 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run one command; returns its exit code (0, 1, 2, 130 on SIGINT, 143 on SIGTERM)."""
+def main(argv: list[str] | None = None, *, ending: bool = False) -> int:
+    """Run one command; returns its exit code (0, 1, 2, 130 on SIGINT, 143 on SIGTERM).
+
+    ``ending`` (the console script): once the code is known, a signal ends the process at once
+    with that code (:func:`signals.ending`), with no moment between the command's handlers and
+    those in which a default SIGTERM could kill it."""
     from ballscrew import signals
 
     with signals.handling():  # before the heavy imports of build_parser and the commands
-        try:
-            return _main(argv)
-        except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (signals.Terminated)
-            return _stopped(exc)
-        except Exception as exc:
-            # an interrupt a library turned into its own error (numpy's "ImportError:
-            # initialization failed"), or a failure after a library swallowed the interrupt
-            stop = signals.interrupt_behind(exc) or signals.received()
-            if stop is None:
-                raise
-            return _stopped(stop)
+        code = _command(argv)
+        if ending:
+            signals.ending(code)
+        return code
+
+
+def _command(argv) -> int:
+    """The command of ``argv``; an interrupt (SIGINT, SIGTERM) becomes its exit code."""
+    from ballscrew import signals
+
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (signals.Terminated)
+        return _stopped(exc)
+    except Exception as exc:
+        # an interrupt a library turned into its own error (numpy's "ImportError:
+        # initialization failed"), or a failure after a library swallowed the interrupt
+        stop = signals.interrupt_behind(exc) or signals.received()
+        if stop is None:
+            raise
+        return _stopped(stop)
 
 
 def _stopped(exc: KeyboardInterrupt) -> int:
@@ -150,15 +164,14 @@ def console() -> None:
     """The ``ballscrew`` console script: :func:`main`, then the exit with its code."""
     from ballscrew import signals
 
-    code = main()
+    code = main(ending=True)
     sys.stdout.flush()
     sys.stderr.flush()
     if code in (signals.EXIT_SIGINT, signals.EXIT_SIGTERM):
         # the clean-up is done; an interrupt that hit an extension module's import can leave it
         # half initialised, and its teardown can crash (SIGSEGV): end without the teardown
         os._exit(code)
-    signals.ending(code)  # a signal during the interpreter's teardown keeps the command's exit code
-    sys.exit(code)
+    sys.exit(code)  # a signal during the interpreter's teardown keeps the command's exit code (ending)
 
 
 if __name__ == "__main__":

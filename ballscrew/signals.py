@@ -107,9 +107,10 @@ def handling():
     finally:
         with contextlib.suppress(ValueError):
             sys.meta_path.remove(hook)
-        for s, h in previous.items():
-            signal.signal(s, h)
-        _state["received"] = None  # outside the command, a library caller's own handling rules
+        if not _state.get("ending"):  # after ending(), its handlers stay until the process exits
+            for s, h in previous.items():
+                signal.signal(s, h)
+        _state.update(received=None, deferring=0)  # outside the command, a library caller's own handling rules
 
 
 def check() -> None:
@@ -170,6 +171,14 @@ def deferred():
             raise _interrupt(_state["received"])
 
 
+def published() -> None:
+    """The command's output is in place: until :func:`handling` ends, SIGINT and SIGTERM are
+    noted and no longer raised, so the command ends with its own exit code and never reports a
+    published output as not written."""
+    if threading.current_thread() is threading.main_thread():
+        _state["deferring"] += 1
+
+
 def reclaim() -> None:
     """Re-install Python's handlers of SIGINT and SIGTERM after a C library replaced them.
 
@@ -209,5 +218,6 @@ def ending(code: int) -> None:
     """
     if threading.current_thread() is not threading.main_thread():
         return
+    _state["ending"] = True
     for s in _SIGNALS:
         signal.signal(s, lambda signum, frame: os._exit(code))

@@ -41,6 +41,40 @@ def test_deferred_holds_a_signal_until_the_block_ends():
     assert done == ["inside"]
 
 
+def test_a_signal_while_the_output_is_published_is_noted_not_raised(tmp_path, monkeypatch):
+    """SIGTERM arriving in the rename that publishes an output folder: the folder is the new one,
+    and the signal is noted, not raised (a command must not report a published output as not
+    written); before the rename, the same signal stops the block and keeps the old folder."""
+    from ballscrew.pipeline import outdir
+
+    real = os.replace
+    out = tmp_path / "out"
+
+    def replace_with_a_signal(src, dst):
+        if os.fspath(dst) == os.fspath(out):  # the rename that publishes the folder
+            os.kill(os.getpid(), signal.SIGTERM)  # held back by the publishing block
+        return real(src, dst)
+
+    monkeypatch.setattr(outdir.os, "replace", replace_with_a_signal)
+    with signals.handling():
+        with outdir.atomic_output_dir(out) as tmp:
+            (tmp / "result.txt").write_text("new")
+        for _ in range(10**5):  # a raised signal would surface here at the latest
+            pass
+        assert signals.received() is not None
+    assert (out / "result.txt").read_text() == "new"
+
+    monkeypatch.setattr(outdir.os, "replace", real)
+    with signals.handling():
+        with pytest.raises(signals.Terminated):
+            with outdir.atomic_output_dir(out) as tmp:
+                (tmp / "result.txt").write_text("newer")
+                os.kill(os.getpid(), signal.SIGTERM)
+                for _ in range(10**6):
+                    pass
+    assert (out / "result.txt").read_text() == "new"
+
+
 def test_an_interrupt_behind_another_error_is_found():
     try:
         try:

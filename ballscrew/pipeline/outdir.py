@@ -265,6 +265,7 @@ def _replace(tmp: Path, target: Path, inputs) -> Path | None:
             if old is not None:
                 os.replace(old / "previous", target)
             raise
+        signals.published()  # a signal from now on is noted only: the command ends as it succeeded
     return old
 
 
