@@ -12,9 +12,9 @@ export MPLBACKEND ?= Agg
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
-$(STAMP): $(BIN)/python pyproject.toml
+$(STAMP): $(BIN)/python pyproject.toml constraints.txt
 	$(BIN)/pip install --upgrade pip >/dev/null
-	$(BIN)/pip install -e '.[test]'
+	$(BIN)/pip install -e '.[test]' -c constraints.txt
 	touch $(STAMP)
 
 install: $(STAMP)
