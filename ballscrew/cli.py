@@ -8,6 +8,7 @@ an internal failure (the stage is named), 130 on Ctrl-C (SIGINT), 143 on SIGTERM
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import sys
@@ -162,16 +163,16 @@ def _report(exc: Exception) -> int:
 
 def console() -> None:
     """The ``ballscrew`` console script: :func:`main`, then the exit with its code."""
-    from ballscrew import signals
-
     code = main(ending=True)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    if code in (signals.EXIT_SIGINT, signals.EXIT_SIGTERM):
-        # the clean-up is done; an interrupt that hit an extension module's import can leave it
-        # half initialised, and its teardown can crash (SIGSEGV): end without the teardown
-        os._exit(code)
-    sys.exit(code)  # a signal during the interpreter's teardown keeps the command's exit code (ending)
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing left to say
+            stream.flush()
+    # Every output is published and every scratch folder removed by now: end without the
+    # interpreter's teardown, which has nothing left to do for the command but takes 0.6 s with
+    # OCP, VTK and gmsh loaded; after an interrupt that hit an extension module's import it can
+    # even crash (SIGSEGV) on a half-initialised module.  A signal meanwhile: ``ending``.
+    os._exit(code)
 
 
 if __name__ == "__main__":
