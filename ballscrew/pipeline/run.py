@@ -10,6 +10,7 @@ import dataclasses
 import json
 import logging
 import time
+import weakref
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -146,6 +147,27 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
         write(scratch)
         stored = scratch
     return mesh, stored / "assembly.step", stored / "mesh.msh"
+
+
+#: id(mesh) -> (weak reference to the mesh, {node-set key: PlaneCuts})
+_SECTION_CUTS: dict = {}
+
+
+def section_cuts(mesh, nodes_x_m: dict):
+    """The plane cuts of ``mesh`` at the beam nodes ``nodes_x_m`` (:func:`reduce.cut_planes`),
+    made once per mesh object and node set and dropped with the mesh: a study's points on one
+    mesh reuse them, each reducing its own field on them (``PlaneCuts.reduce``, the same numbers
+    as ``reduce_field``)."""
+    from reduce import cut_planes
+
+    k = id(mesh)
+    hit = _SECTION_CUTS.get(k)
+    if hit is None or hit[0]() is not mesh:
+        hit = _SECTION_CUTS[k] = (weakref.ref(mesh, lambda _, k=k: _SECTION_CUTS.pop(k, None)), {})
+    key = tuple((c, np.asarray(x, dtype=float).tobytes()) for c, x in sorted(nodes_x_m.items()))
+    if key not in hit[1]:
+        hit[1][key] = cut_planes(mesh.points_m, mesh.tets, mesh.tet_part, mesh.part_names, nodes_x_m)
+    return hit[1][key]
 
 
 def preload_normal_load_N(s, layout) -> dict:
@@ -352,7 +374,6 @@ def prepare_mesh(spec, cache_dir="default") -> str:
 
 def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) -> RunResult:
     import beam
-    from reduce import reduce_field
 
     plausible.check_inputs(s)  # an absurd combination of valid values fails before meshing
     mesh, step_path, msh_path = _stage_mesh(s, cache, force, clock, hits, scratch)
@@ -367,7 +388,7 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) ->
 
     with clock.stage("reduce"):
         nodes = reduction_nodes_m(s, layout, mesh.part_names)
-        reduced = _wrap("reduce", reduce_field, mesh.points_m, mesh.tets, T, mesh.tet_part, mesh.part_names, nodes)
+        reduced = _wrap("reduce", lambda: section_cuts(mesh, nodes).reduce(T))
         readings = _wrap("reduce", read_temperatures, s, mesh, T, reduced)
 
     results = {"isothermal": iso}
