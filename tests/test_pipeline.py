@@ -165,7 +165,7 @@ def test_stage_failure_exits_1_and_keeps_previous_output(first_run, tmp_path, mo
     def broken(*a, **k):
         raise RuntimeError("forced failure")
 
-    monkeypatch.setattr("reduce.reduce_field", broken)
+    monkeypatch.setattr("reduce.cut_planes", broken)
     code = main(["run", str(REF), "--out", str(out), "--cache", str(root / "cache")])
     err = capsys.readouterr().err
     assert code == 1
