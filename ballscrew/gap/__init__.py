@@ -17,19 +17,26 @@ Public API
 - :func:`.cli.add_subcommands` registers ``diagnose``, ``synth`` and ``blindtest``.
 """
 
-from .diagnose import Diagnosis, diagnose
-from .effects import CATALOGUE, EFFECT_IDS, EffectError
-from .errors import MeasurementError
-from .measurements import Campaign, load_campaign, write_campaign
+import importlib
 
-__all__ = [
-    "diagnose",
-    "Diagnosis",
-    "CATALOGUE",
-    "EFFECT_IDS",
-    "EffectError",
-    "MeasurementError",
-    "Campaign",
-    "load_campaign",
-    "write_campaign",
-]
+#: public name -> submodule; imported on first use (PEP 562), so that registering the CLI's
+#: subcommands does not import the diagnosis and its solvers into every other command
+_API = {
+    "diagnose": "diagnose",
+    "Diagnosis": "diagnose",
+    "CATALOGUE": "effects",
+    "EFFECT_IDS": "effects",
+    "EffectError": "effects",
+    "MeasurementError": "errors",
+    "Campaign": "measurements",
+    "load_campaign": "measurements",
+    "write_campaign": "measurements",
+}
+
+__all__ = list(_API)
+
+
+def __getattr__(name: str):
+    if name in _API:
+        return getattr(importlib.import_module(f".{_API[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
