@@ -103,7 +103,7 @@ def save_npz(mesh: TetMesh, path) -> None:
         arrays[f"itf_{i}_roles"] = np.array([itf.outer_role, itf.inner_role], dtype=str)
         arrays[f"itf_{i}_outer"] = itf.outer_nodes
         arrays[f"itf_{i}_inner"] = itf.inner_nodes
-    np.savez_compressed(path, **arrays)
+    np.savez(path, **arrays)  # uncompressed: 6.6 MB for the reference mesh in 0.01 s (compressed: 1.7 MB in 0.23 s)
 
 
 def load_npz(path) -> TetMesh:
