@@ -98,7 +98,7 @@ def handling():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    _state.update(received=None, deferring=0)
+    _state.update(received=None, deferring=0, active=True)
     previous = {s: signal.signal(s, _handler) for s in _SIGNALS}
     hook = _DeferredImports()
     sys.meta_path.insert(0, hook)
@@ -110,7 +110,7 @@ def handling():
         if not _state.get("ending"):  # after ending(), its handlers stay until the process exits
             for s, h in previous.items():
                 signal.signal(s, h)
-        _state.update(received=None, deferring=0)  # outside the command, a library caller's own handling rules
+        _state.update(received=None, deferring=0, active=False)  # outside the command, the caller's handling rules
 
 
 def check() -> None:
@@ -175,7 +175,7 @@ def published() -> None:
     """The command's output is in place: until :func:`handling` ends, SIGINT and SIGTERM are
     noted and no longer raised, so the command ends with its own exit code and never reports a
     published output as not written."""
-    if threading.current_thread() is threading.main_thread():
+    if _state.get("active") and threading.current_thread() is threading.main_thread():
         _state["deferring"] += 1
 
 
