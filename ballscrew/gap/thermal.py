@@ -95,7 +95,47 @@ def operator_grid(effect_id: str, per_side: int = GRID_PER_SIDE) -> np.ndarray:
     return np.concatenate([lo[:-1], [1.0], hi[1:]])
 
 
-class Thermal1D:
+class _OperatorGrid:
+    """The operator states of a thermal model tabulated on :func:`operator_grid` and interpolated
+    by a cubic spline in log(factor) when one factor is off nominal (module docstring).
+
+    A model gives ``_solve_operator(test_id, op)``, ``interpolate`` and ``_splines``; the array a
+    solved state is splined by (``_tabulated``) and the state made of an interpolated array
+    (``_from_table``) default to the solved value itself (the 3D model's reduced responses)."""
+
+    def _tabulated(self, solved) -> np.ndarray:
+        return solved
+
+    def _from_table(self, test_id: str, values: np.ndarray):
+        return values
+
+    def _spline(self, test_id: str, k: int):
+        from scipy.interpolate import CubicSpline
+
+        key = (test_id, k)
+        if key not in self._splines:
+            g = operator_grid(fx.THERMAL_OPERATOR_EFFECTS[k])
+            table = []
+            for f in g:
+                op = [1.0, 1.0, 1.0]
+                op[k] = float(f)
+                table.append(self._tabulated(self._solve_operator(test_id, tuple(op))))
+            self._splines[key] = CubicSpline(np.log(g), np.stack(table), axis=0)
+        return self._splines[key]
+
+    def responses(self, test_id: str, op: tuple):
+        """The test's responses at operator factors ``op``: interpolated when one factor is off
+        nominal and within the grid, else solved."""
+        off = [k for k, f in enumerate(op) if f != 1.0]
+        if self.interpolate and len(off) == 1:
+            sp = self._spline(test_id, off[0])
+            lf = np.log(op[off[0]])
+            if sp.x[0] <= lf <= sp.x[-1]:  # no extrapolation
+                return self._from_table(test_id, sp(lf))
+        return self._solve_operator(test_id, tuple(op))
+
+
+class Thermal1D(_OperatorGrid):
     """The 1D model per test, h frozen at the test's operating point (section means only).
 
     As the 3D model, the operator factors are tabulated on :func:`operator_grid` and the unit
@@ -131,30 +171,12 @@ class Thermal1D:
             self._cache[key] = r
         return self._cache[key]
 
-    def _spline(self, test_id: str, k: int):
-        from scipy.interpolate import CubicSpline
+    def _tabulated(self, solved) -> np.ndarray:
+        return solved.responses.theta_K_per_W
 
-        key = (test_id, k)
-        if key not in self._splines:
-            g = operator_grid(fx.THERMAL_OPERATOR_EFFECTS[k])
-            thetas = []
-            for f in g:
-                op = [1.0, 1.0, 1.0]
-                op[k] = float(f)
-                thetas.append(self._solve_operator(test_id, tuple(op)).responses.theta_K_per_W)
-            self._splines[key] = CubicSpline(np.log(g), np.stack(thetas), axis=0)
-        return self._splines[key]
-
-    def responses(self, test_id: str, op: tuple):
-        """The test's unit responses at ``op``: interpolated when one factor is off nominal, else solved."""
-        off = [k for k, f in enumerate(op) if f != 1.0]
-        if self.interpolate and len(off) == 1:
-            sp = self._spline(test_id, off[0])
-            lf = np.log(op[off[0]])
-            if sp.x[0] <= lf <= sp.x[-1]:  # no extrapolation
-                r = self._solve_operator(test_id, (1.0, 1.0, 1.0))
-                return dataclasses.replace(r, responses=dataclasses.replace(r.responses, theta_K_per_W=sp(lf)))
-        return self._solve_operator(test_id, tuple(op))
+    def _from_table(self, test_id: str, values: np.ndarray):
+        r = self._solve_operator(test_id, (1.0, 1.0, 1.0))  # the nominal state's network, interpolated responses
+        return dataclasses.replace(r, responses=dataclasses.replace(r.responses, theta_K_per_W=values))
 
     def __call__(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
         return self._temps(test_id, self.responses(test_id, eff.operator).fields(powers, air_C))
@@ -182,7 +204,7 @@ class Thermal1D:
         return TestTemperatures(beam, sensors, means, profiles)
 
 
-class Thermal3D:
+class Thermal3D(_OperatorGrid):
     """Reduced unit responses of the 3D model per test and operator (see the module docstring)."""
 
     name = "3d"
@@ -303,31 +325,6 @@ class Thermal3D:
         if not res.converged:
             raise SolveError(f"3d thermal of test {test_id!r} at {eff.operator} did not converge")
         return self._temps(test_id, self._rows @ res.T_C)
-
-    def _spline(self, test_id: str, k: int):
-        from scipy.interpolate import CubicSpline
-
-        key = (test_id, k)
-        if key not in self._splines:
-            g = operator_grid(fx.THERMAL_OPERATOR_EFFECTS[k])
-            ops = []
-            for f in g:
-                op = [1.0, 1.0, 1.0]
-                op[k] = float(f)
-                ops.append(self._solve_operator(test_id, tuple(op)))
-            self._splines[key] = CubicSpline(np.log(g), np.stack(ops), axis=0)
-        return self._splines[key]
-
-    def responses(self, test_id: str, op: tuple) -> np.ndarray:
-        """Reduced state rise and tangent responses at ``op``, shape (1 + n_sources, n_rows):
-        interpolated when one factor is off nominal, else solved."""
-        off = [k for k, f in enumerate(op) if f != 1.0]
-        if self.interpolate and len(off) == 1:
-            sp = self._spline(test_id, off[0])
-            lf = np.log(op[off[0]])
-            if sp.x[0] <= lf <= sp.x[-1]:  # no extrapolation
-                return sp(lf)
-        return self._solve_operator(test_id, tuple(op))
 
     def __call__(self, test_id: str, eff: EffectInputs, powers: dict, air_C: float) -> TestTemperatures:
         P = np.array([powers.get(n, 0.0) for n in SOURCE_NAMES])
