@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import logging
 import time
-import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -28,7 +27,7 @@ import skfem
 
 from . import forms
 from .skmesh import facet_indices, to_skfem
-from .tetmesh import TetMesh
+from .tetmesh import TetMesh, derived
 
 log = logging.getLogger(__name__)
 
@@ -172,15 +171,9 @@ class MeshFE:
         )
 
 
-_CACHE: dict[int, tuple[weakref.ref, MeshFE]] = {}
-
-
 def mesh_fe(mesh: TetMesh) -> MeshFE:
     """The :class:`MeshFE` of ``mesh`` (built on first use, dropped with the mesh object)."""
-    key = id(mesh)
-    hit = _CACHE.get(key)
-    if hit is not None and hit[0]() is mesh:
-        return hit[1]
-    fe = MeshFE(mesh)
-    _CACHE[key] = (weakref.ref(mesh, lambda _, k=key: _CACHE.pop(k, None)), fe)
-    return fe
+    store = derived(mesh)
+    if "mesh_fe" not in store:
+        store["mesh_fe"] = MeshFE(mesh)
+    return store["mesh_fe"]

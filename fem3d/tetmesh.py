@@ -17,6 +17,7 @@ Boundary roles (keys of ``TetMesh.facets``), by convention:
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,6 +86,21 @@ class TetMesh:
     def facet_areas_m2(self, role: str) -> np.ndarray:
         p = self.points_m[self.facets[role]]
         return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+#: id(mesh) -> (weak reference to the mesh, its derived objects)
+_DERIVED: dict[int, tuple[weakref.ref, dict]] = {}
+
+
+def derived(mesh: TetMesh) -> dict:
+    """A dict for objects derived from ``mesh`` alone (assembled matrices, plane cuts), kept as
+    long as the mesh object lives and dropped with it.  Keyed by identity: a TetMesh holds
+    arrays, so it is neither hashable nor compared by value."""
+    key = id(mesh)
+    hit = _DERIVED.get(key)
+    if hit is None or hit[0]() is not mesh:
+        hit = _DERIVED[key] = (weakref.ref(mesh, lambda _, k=key: _DERIVED.pop(k, None)), {})
+    return hit[1]
 
 
 def save_npz(mesh: TetMesh, path) -> None:

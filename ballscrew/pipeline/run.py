@@ -10,7 +10,6 @@ import dataclasses
 import json
 import logging
 import time
-import weakref
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -149,25 +148,19 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
     return mesh, stored / "assembly.step", stored / "mesh.msh"
 
 
-#: id(mesh) -> (weak reference to the mesh, {node-set key: PlaneCuts})
-_SECTION_CUTS: dict = {}
-
-
 def section_cuts(mesh, nodes_x_m: dict):
     """The plane cuts of ``mesh`` at the beam nodes ``nodes_x_m`` (:func:`reduce.cut_planes`),
     made once per mesh object and node set and dropped with the mesh: a study's points on one
     mesh reuse them, each reducing its own field on them (``PlaneCuts.reduce``, the same numbers
     as ``reduce_field``)."""
+    from fem3d.tetmesh import derived
     from reduce import cut_planes
 
-    k = id(mesh)
-    hit = _SECTION_CUTS.get(k)
-    if hit is None or hit[0]() is not mesh:
-        hit = _SECTION_CUTS[k] = (weakref.ref(mesh, lambda _, k=k: _SECTION_CUTS.pop(k, None)), {})
-    key = tuple((c, np.asarray(x, dtype=float).tobytes()) for c, x in sorted(nodes_x_m.items()))
-    if key not in hit[1]:
-        hit[1][key] = cut_planes(mesh.points_m, mesh.tets, mesh.tet_part, mesh.part_names, nodes_x_m)
-    return hit[1][key]
+    key = ("plane_cuts", *((c, np.asarray(x, dtype=float).tobytes()) for c, x in sorted(nodes_x_m.items())))
+    store = derived(mesh)
+    if key not in store:
+        store[key] = cut_planes(mesh.points_m, mesh.tets, mesh.tet_part, mesh.part_names, nodes_x_m)
+    return store[key]
 
 
 def preload_normal_load_N(s, layout) -> dict:
