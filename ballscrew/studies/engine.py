@@ -33,6 +33,18 @@ log = logging.getLogger(__name__)
 TASK_SEED = 0  # numpy's global seed inside every task
 CONNECT_TIMEOUT_S = 30.0
 
+#: dask settings of the workers a LocalCluster starts (measured on the bench mesh, 2-core machine:
+#: a sweep point took 2.4 s in a default worker, 1.8 s in a plain process, 1.8 s with these):
+#: - dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 so that idle workers hand memory back; a fixed
+#:   threshold also switches off glibc's dynamic mmap threshold, so every large numpy temporary of
+#:   the CG and beam solves is mapped and unmapped afresh (page faults: +25 % per point); None
+#:   leaves glibc's default;
+#: - the statistical profiler samples the task's thread every 10 ms, for the dashboard alone.
+WORKER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+}
+
 
 class EngineError(InputError):
     """A bad engine option: worker count or scheduler address (CLI exit code 2)."""
@@ -121,9 +133,12 @@ class Engine:
         if scheduler is not None:
             self.client = _connect(scheduler, workers)
         else:
+            import dask
+
             n = workers or default_workers()
-            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                         dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
+            with dask.config.set(WORKER_CONFIG):  # read by each nanny as it starts its worker
+                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                             dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
             self.client = Client(self._cluster)
         self.scheduler = scheduler
 
