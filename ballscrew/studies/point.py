@@ -70,12 +70,20 @@ def row_of(result) -> dict:
     return {k: (np.nan if v is None else (v if isinstance(v, str) else float(v))) for k, v in row.items()}
 
 
+def build_mesh(spec, cache_dir) -> str:
+    """The CAD assembly and mesh of ``spec``'s geometry built into the stage cache ``cache_dir``
+    (unless there); its cache key.  The pipeline is imported here, in the worker: the client of
+    a study needs neither it nor the CAD kernel."""
+    from ballscrew.pipeline.run import prepare_mesh
+
+    return prepare_mesh(spec, cache_dir)
+
+
 _CACHES: dict = {}  # cache folder -> StageCache of this process, keeping its last meshes loaded
 
 
-def run_point(spec, cache_dir, mesh_key=None) -> dict:
-    """The row of one point: :func:`ballscrew.run` on ``spec`` with the stage cache ``cache_dir``
-    (``mesh_key``, the key of the mesh built for its geometry, only orders the task after it).
+def run_point(spec, cache_dir) -> dict:
+    """The row of one point: :func:`ballscrew.run` on ``spec`` with the stage cache ``cache_dir``.
 
     The process keeps the meshes it loaded from the cache, so the points of a geometry that run
     in one worker share one mesh object and the assembly pieces built on it (the same numbers:

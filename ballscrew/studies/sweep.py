@@ -102,11 +102,10 @@ def _error_row(message: str) -> dict:
     return {"error": " ".join(str(message).split())}
 
 
-def _submit(engine, spec, plan: Plan, todo: list, cache_dir) -> tuple[dict, dict]:
-    """Mesh tasks per geometry and point tasks after them; (future key -> point index, error rows
-    of the points that are not valid specs)."""
+def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir) -> tuple[dict, dict, dict]:
+    """One mesh task per geometry: (mesh future key -> (future, its points' indices), point index -> spec,
+    error rows of the points that are not valid specs)."""
     from ballscrew.pipeline.cache import MESH_SECTIONS, stage_key
-    from ballscrew.pipeline.run import prepare_mesh
 
     groups, errors, specs = defaultdict(list), {}, {}
     for i in todo:
@@ -118,36 +117,53 @@ def _submit(engine, spec, plan: Plan, todo: list, cache_dir) -> tuple[dict, dict
             errors[i] = _error_row(f"internal error ({type(exc).__name__}): {exc}")
         else:
             groups[stage_key(specs[i], "mesh", MESH_SECTIONS)].append(i)
-    futures = {}
-    engine.import_on_workers(POINT_MODULES)
-    for key, members in groups.items():
-        mesh = engine.submit(prepare_mesh, specs[members[0]], cache_dir, priority=10)
-        for i in members:
-            futures[engine.submit(pt.run_point, specs[i], cache_dir, mesh)] = i
-    return futures, errors
+    meshes = {}
+    for members in groups.values():
+        future = engine.submit(pt.build_mesh, specs[members[0]], cache_dir, priority=10)
+        meshes[future.key] = (future, members)
+    engine.import_on_workers(POINT_MODULES)  # after the meshes: a free worker imports, a busy one meshes
+    return meshes, specs, errors
 
 
 def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, done0: int) -> dict:
-    """Rows of the points ``todo`` (index -> row), each passed to ``record`` as it arrives."""
-    futures, rows = _submit(engine, spec, plan, todo, cache_dir)
+    """Rows of the points ``todo`` (index -> row), each passed to ``record`` as it arrives.
+
+    A geometry's points are submitted once its mesh is in the cache, as tasks of their own with
+    no dependency: dask then hands each to whichever worker is free (a dependency on the mesh
+    task would tie them all to the worker that meshed and leave the balance to work stealing:
+    measured, one worker of two ran 11 of 20 points and the other stood idle)."""
+    meshes, specs, rows = _mesh_tasks(engine, spec, plan, todo, cache_dir)
     total, done = len(plan.points), done0
     for i, row in rows.items():
         record(i, row)
         done += 1
     if progress is not None:
         progress("sweep points", done, total)
-    index = {f.key: i for f, i in futures.items()}
+    points: dict = {}  # future key -> point index
+    pending = engine.as_completed([f for f, _ in meshes.values()])
     try:
-        for fut in engine.as_completed(list(futures)):
+        for fut in pending:
             value = fut.result()
-            i = index[fut.key]
-            rows[i] = _error_row(value.describe()) if isinstance(value, TaskFailure) else value
-            record(i, rows[i])
-            done += 1
+            if fut.key in meshes:
+                for i in meshes[fut.key][1]:
+                    if isinstance(value, TaskFailure):  # the geometry cannot be meshed: every point of it fails
+                        rows[i] = _error_row(value.describe())
+                    else:
+                        point = engine.submit(pt.run_point, specs[i], cache_dir)
+                        points[point.key] = i
+                        pending.add(point)
+                        continue
+                    record(i, rows[i])
+                    done += 1
+            else:
+                i = points[fut.key]
+                rows[i] = _error_row(value.describe()) if isinstance(value, TaskFailure) else value
+                record(i, rows[i])
+                done += 1
             if progress is not None:
                 progress("sweep points", done, total)
     finally:
-        engine.client.cancel([f for f in futures if not f.done()])
+        engine.client.cancel(list(pending.futures))  # what has not finished (an interrupted sweep)
     return rows
 
 
