@@ -5,67 +5,129 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import re
 
 import numpy as np
 
 from ballscrew import jsonio
 
-# output groups of the plots: (file stem, title, column pattern)
+# output groups of the plots: (file stem, title, column pattern, subplot of a column as
+# re.sub(pattern, replacement, column)); the columns of a group that give the same subplot name
+# (one part, one load case) share that subplot and their unit
 GROUPS = (
-    ("heat", "heat input", r"^(heat_input_W|friction_heat_W)$"),
-    ("temperature", "peak and mean temperature per part", r"_T_(max|mean)_C$"),
-    ("preload", "preload per nut after the thermal load", r"_preload_thermal_N$"),
-    ("stiffness", "stiffness at the first and last load step", r"_(secant|tangent)_N_per_um_at_"),
-    ("positioning", "thermal positioning error of the table", r"^table_error_"),
-)
+    ("heat", "heat input", r"^(heat_input_W|friction_heat_W)$", (r"^.*$", "heat [W]")),
+    ("temperature", "peak and mean temperature per part", r"_T_(max|mean)_C$",
+     (r"_T_(max|mean)_C$", " temperature [C]")),
+    ("preload", "preload per nut after the thermal load", r"_preload_thermal_N$", (r"^.*$", "preload [N]")),
+    ("stiffness", "stiffness at the first and last load step", r"_(secant|tangent)_N_per_um_at_",
+     (r"_(secant|tangent)_N_per_um_at_.*$", " stiffness [N/um]")),
+    ("positioning", "thermal positioning error of the table", r"^table_error_", (r"^.*$", "table error [um]")),
+)  # fmt: skip
+STYLES = ("o-", "s--", "^:", "v-.")  # one per column of a subplot; the colour is the other fields' values
+MAX_LEGEND_GROUPS = 12
+LEGEND_ENTRY_IN, LEGEND_ROW_IN = 2.0, 0.16  # width of a legend entry and height of its row [in]
+SUBPLOT_IN = (3.6, 2.7)  # width, height of a subplot [in]
 
 
 def _slug(path: str) -> str:
     return re.sub(r"[^A-Za-z0-9_]+", "_", path)
 
 
-def plot_against(path: str, columns: list[str], title: str, df, paths: list[str], method: str) -> bytes:
-    """PNG of one subplot per output column of ``df`` against the varied field ``path``; the points
-    sharing the other varied fields' values are joined by a line (a grid), else shown as dots."""
-    import matplotlib
+def _subplots(columns: list[str], rule) -> list[tuple[str, list[str]]]:
+    """(subplot title, its columns) in the order of ``columns``; ``rule`` = (pattern, replacement)
+    names a column's subplot by ``re.sub`` (None: one subplot per column)."""
+    out: dict = {}
+    for c in columns:
+        out.setdefault(re.sub(*rule, c) if rule else c, []).append(c)
+    return list(out.items())
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+def _shortened(columns: list[str]) -> list[str]:
+    """``columns`` without the words they all begin with (screw_T_max_C, screw_T_mean_C -> max_C, mean_C)."""
+    cut = os.path.commonprefix(columns).rfind("_") + 1
+    return [c[cut:] for c in columns] if len(columns) > 1 else list(columns)
+
+
+def _lines(df, path: str, others: list[str], grid: bool) -> list[tuple]:
+    """(rows sorted by ``path``, label) per combination of the other varied fields' values (a
+    grid), or one (all rows, None)."""
+    if not grid:
+        return [(df.sort_values(path), None)]
+    out = []
+    for key, g in df.groupby(others, sort=True):
+        key = key if isinstance(key, tuple) else (key,)
+        out.append((g.sort_values(path), ", ".join(f"{o}={v:g}" for o, v in zip(others, key))))
+    return out
+
+
+def _legend(fig, subplots, lines, width: float, nrow: int, title: str) -> None:
+    """The title, then one legend of the line styles (the columns of the first subplot) and the
+    colours (the other fields' values) in rows across the top; the figure grows to hold them."""
+    from matplotlib.lines import Line2D
+
+    handles, labels = [], []
+    if max(len(cols) for _, cols in subplots) > 1:
+        cols = subplots[0][1]
+        styles = STYLES[: len(cols)]
+        handles += [Line2D([], [], color="k", ls=st[1:] or "none", marker=st[0], ms=3, lw=1) for st in styles]
+        labels += _shortened(cols)
+    if lines[0][1] is not None and len(lines) <= MAX_LEGEND_GROUPS:
+        handles += [Line2D([], [], color=f"C{k % 10}", marker="o", ms=3, lw=1) for k in range(len(lines))]
+        labels += [label for _, label in lines]
+    per_row = max(1, int(width // LEGEND_ENTRY_IN))
+    top_in = 0.45 + LEGEND_ROW_IN * math.ceil(len(labels) / per_row)
+    height = SUBPLOT_IN[1] * nrow + top_in - 0.45
+    fig.set_size_inches(width, height)
+    fig.suptitle(title, fontsize=10, x=0.01, ha="left", y=1 - 0.1 / height)
+    if handles:
+        fig.legend(handles, labels, fontsize=6, loc="upper left", bbox_to_anchor=(0.01, 1 - 0.32 / height),
+                   ncol=per_row, frameon=False)  # fmt: skip
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.5 / height, top=1 - (top_in + 0.3) / height, wspace=0.3,
+                        hspace=0.6)  # fmt: skip
+
+
+def plot_against(path: str, columns: list[str], title: str, rule, df, paths: list[str], method: str) -> bytes:
+    """PNG of the output ``columns`` of ``df`` against the varied field ``path``.
+
+    One subplot per name ``re.sub(*rule, column)`` gives (``rule`` None: one per column), its
+    columns told apart by line style; the points sharing the other varied fields' values are
+    joined by a line of one colour (a grid), else shown as dots.  Drawn on a bare Figure with
+    the Agg canvas (no pyplot state); a subplot costs about 0.05 s to draw, so the columns that
+    share a unit share a subplot (12 subplots per varied field instead of 27)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     others = [c for c in paths if c != path]
-    ok = df[df["error"] == ""]
-    n, ncol = len(columns), min(4, len(columns))
+    subplots = _subplots(columns, rule)
+    n, ncol = len(subplots), min(4, len(subplots))
     nrow = math.ceil(n / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.7 * nrow), squeeze=False)
+    width = SUBPLOT_IN[0] * max(ncol, 2)
+    fig = Figure(figsize=(width, SUBPLOT_IN[1] * nrow))
+    FigureCanvasAgg(fig)
     grid = method == "grid" and bool(others)
-    groups = list(ok.groupby(others, sort=True)) if grid else [((), ok)]
-    for ax, col in zip(axes.ravel(), columns):
-        for key, g in groups:
-            g = g.sort_values(path)
-            key = key if isinstance(key, tuple) else (key,)
-            label = ", ".join(f"{o}={v:g}" for o, v in zip(others, key)) if grid else None
-            ax.plot(g[path].to_numpy(float), g[col].to_numpy(float), "o-" if grid else "o", ms=3, lw=1, label=label)
-        ax.set_title(col, fontsize=8)
+    lines = _lines(df[df["error"] == ""], path, others, grid)
+    axs = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    for ax, (name, cols) in zip(axs, subplots):
+        for k, (g, _) in enumerate(lines):
+            for col, style in zip(cols, STYLES):
+                x, y = g[path].to_numpy(float), g[col].to_numpy(float)
+                ax.plot(x, y, style if grid else style[0], color=f"C{k % 10}", ms=3, lw=1)
+        ax.set_title(name if len(cols) > 1 else cols[0], fontsize=8)
         ax.set_xlabel(path, fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
-    for ax in axes.ravel()[n:]:
+    for ax in axs[n:]:
         ax.set_visible(False)
-    if grid and len(groups) <= 12:
-        axes[0, 0].legend(fontsize=6)
-    height = 2.7 * nrow
-    fig.suptitle(title, fontsize=10, y=1 - 0.12 / height)
-    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.5 / height, top=1 - 0.6 / height, wspace=0.3, hspace=0.6)
+    _legend(fig, subplots, lines, width, nrow, title)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
     return buf.getvalue()
 
 
-def plot_jobs(df, paths: list[str], spec_name: str) -> list[tuple[str, str, list, str]]:
-    """(file name, varied field, columns, title) of ``sweep_<group>_vs_<field>.png`` for every
-    output group and varied field (none without a successful point)."""
+def plot_jobs(df, paths: list[str], spec_name: str) -> list[tuple]:
+    """(file name, varied field, columns, title, subplot rule) of ``sweep_<group>_vs_<field>.png``
+    for every output group and varied field (none without a successful point)."""
     if not (df["error"] == "").any():
         return []
     steps = list(dict.fromkeys(c.rsplit("_at_", 1)[1] for c in df.columns if "_tangent_N_per_um_at_" in c))
@@ -73,21 +135,22 @@ def plot_jobs(df, paths: list[str], spec_name: str) -> list[tuple[str, str, list
     numeric = [c for c in df.columns if c not in ("point", "friction_model", "error", *paths)]
     jobs = []
     for path in paths:
-        for stem, title, pattern in GROUPS:
+        for stem, title, pattern, rule in GROUPS:
             cols = [c for c in numeric if re.search(pattern, c) and np.isfinite(df[c].to_numpy(float)).any()]
             if stem == "stiffness":  # sweep.csv has every load step; the plots the ends of the curve
                 cols = [c for c in cols if c.endswith((steps[0], steps[-1]))]
             if cols:
-                jobs.append((f"sweep_{stem}_vs_{_slug(path)}.png", path, cols, f"{spec_name}: {title} against {path}"))
+                name = f"sweep_{stem}_vs_{_slug(path)}.png"
+                jobs.append((name, path, cols, f"{spec_name}: {title} against {path}", rule))
     return jobs
 
 
 def render_plots(df, paths: list[str], method: str, spec_name: str, engine=None) -> dict:
     """File name -> PNG bytes of every plot, drawn on ``engine``'s workers when one is given."""
     jobs = plot_jobs(df, paths, spec_name)
+    items = [job[1:] for job in jobs]  # (path, columns, title, rule)
     if engine is None:
-        return {name: plot_against(path, cols, title, df, paths, method) for name, path, cols, title in jobs}
-    items = [(path, cols, title) for _, path, cols, title in jobs]
+        return {job[0]: plot_against(*item, df, paths, method) for job, item in zip(jobs, items)}
     pngs = engine.map(plot_against, items, shared={"df": df, "paths": paths, "method": method}, label="plots")
     return {name: png for (name, *_), png in zip(jobs, pngs)}
 
