@@ -47,9 +47,11 @@ def _role_atoms(mesh: TetMesh):
 
 
 def write_msh(path, mesh) -> Path:
-    """Write ``mesh`` as MSH 4.1 with a physical volume per part and a physical surface per role.
+    """Write ``mesh`` as binary MSH 4.1 with a physical volume per part and a physical surface per role.
 
-    Coordinates are written in metres (the TetMesh unit).
+    Coordinates are written in metres (the TetMesh unit).  Binary, because the ASCII file of the
+    bench mesh (123k tets) took 0.6-0.8 s to write and 0.2 s to read, the binary one 0.37 s and
+    0.06 s; gmsh and meshio read either.
 
     Parameters
     ----------
@@ -69,6 +71,7 @@ def write_msh(path, mesh) -> Path:
     path = Path(path)
     if mesh is gmsh:
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        gmsh.option.setNumber("Mesh.Binary", 1)
         gmsh.write(str(path))
         return path
     if not isinstance(mesh, TetMesh):
@@ -98,6 +101,7 @@ def write_msh(path, mesh) -> Path:
             model.setPhysicalName(2, model.addPhysicalGroup(2, tags), r)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
         gmsh.option.setNumber("Mesh.SaveAll", 0)
+        gmsh.option.setNumber("Mesh.Binary", 1)
         gmsh.write(str(path))
     log.info("wrote %s (%d nodes, %d tets, %d roles)", path, mesh.n_nodes, mesh.n_tets, len(mesh.facets))
     return path

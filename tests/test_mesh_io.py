@@ -38,7 +38,7 @@ def test_round_trip(which, reader, cond_mesh, tmp_path):
     m = cond_mesh if which == "spec" else mesh_coaxial(0.02, 0.03, 0.1, 0.008)
     before = (m.points_m.copy(), m.tets.copy(), {r: f.copy() for r, f in m.facets.items()})
     path = write_msh(tmp_path / "m.msh", m)
-    assert path.read_text().splitlines()[1].startswith("4.1 ")
+    assert path.read_bytes().split(b"\n")[1].startswith(b"4.1 1 ")  # MSH 4.1, binary (file-type 1)
     pairs = None if which == "spec" else [("outer_bore", "inner_surface", 1.0)]
     back = read_msh(path, reader=reader, interfaces=pairs)
     _same_mesh(m, back)
@@ -100,5 +100,5 @@ def test_write_the_live_gmsh_model(tmp_path):
         g.generate(3)
         n = gmsh.model.mesh.getNodes()[0].size
         path = write_msh(tmp_path / "live.msh", gmsh)
-    assert path.read_text().splitlines()[1].startswith("4.1 ")
+    assert path.read_bytes().split(b"\n")[1].startswith(b"4.1 1 ")  # MSH 4.1, binary (file-type 1)
     assert len(meshio.read(path).points) == n

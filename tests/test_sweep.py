@@ -229,3 +229,16 @@ def test_a_partial_folder_without_rows_does_not_block_the_next_sweep(coarse, tmp
     Partial(tmp_path / "out", plan, spec_digest(coarse)).open(resume=False)
     assert (tmp_path / "out.partial" / "rows.jsonl").exists()
     assert Partial(tmp_path / "out", plan, spec_digest(coarse)).open(resume=False) == {}
+
+
+def test_a_run_on_the_mesh_a_study_cached_writes_the_same_mesh_file(swept, coarse, tmp_path):
+    """A study's mesh entry holds no MSH file (no point needs it); a later run on that entry
+    writes its mesh.msh from the cached mesh, byte for byte the file of a run that meshed."""
+    _, out = swept
+    study_cache = out.parent / "cache"
+    entries = [p for p in (study_cache / "mesh").iterdir() if not p.name.startswith(".")]
+    assert len(entries) == 1 and not (entries[0] / "mesh.msh").exists()
+    on_study = ballscrew.run(coarse, tmp_path / "a", cache_dir=study_cache, render=False)
+    assert on_study.cache_hits["mesh"]
+    ballscrew.run(coarse, tmp_path / "b", cache_dir=None, render=False)  # meshes itself, no cache
+    assert (tmp_path / "a" / "mesh.msh").read_bytes() == (tmp_path / "b" / "mesh.msh").read_bytes()

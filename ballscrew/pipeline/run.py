@@ -116,7 +116,10 @@ def _wrap(stage: str, fn, *args, **kwargs):
 
 
 # --------------------------------------------------------------------------- stages
-def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, scratch: Path):
+def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, scratch: Path, msh: bool = True):
+    """(mesh, STEP path, MSH path) of ``s``, from the cache or built and stored there.  ``msh``
+    False leaves the MSH file out of a new entry (a study needs only mesh.npz; a run on that
+    entry later writes its mesh.msh from the mesh itself, :func:`write_outputs`)."""
     from fem3d.tetmesh import load_npz, save_npz
 
     key = stage_key(s, "mesh", MESH_SECTIONS)
@@ -138,7 +141,8 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
 
     def write(folder: Path):
         cad.export_step(assembly, folder / "assembly.step")
-        fmesh.write_msh(folder / "mesh.msh", mesh)
+        if msh:
+            fmesh.write_msh(folder / "mesh.msh", mesh)
         save_npz(mesh, folder / "mesh.npz")
 
     stored = cache.store("mesh", key, write)
@@ -361,7 +365,7 @@ def prepare_mesh(spec, cache_dir="default") -> str:
     if cache.root is None:
         raise ValueError("prepare_mesh needs a cache folder")
     with scratch_mod.temporary_directory("ballscrew-mesh-") as scratch:
-        _stage_mesh(spec, cache, False, _Clock(None), {}, scratch)
+        _stage_mesh(spec, cache, False, _Clock(None), {}, scratch, msh=False)  # MSH: 0.4 s no point needs
     return stage_key(spec, "mesh", MESH_SECTIONS)
 
 
@@ -430,7 +434,12 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
 
     s = result.spec
     shutil.copyfile(step_path, folder / "assembly.step")
-    shutil.copyfile(msh_path, folder / "mesh.msh")
+    if msh_path.is_file():
+        shutil.copyfile(msh_path, folder / "mesh.msh")
+    else:  # a cache entry made for a study (prepare_mesh) holds no MSH file
+        from fem3d.mesh_io import write_msh
+
+        write_msh(folder / "mesh.msh", result.mesh)
     fvtk.write_temperature_vtu(folder / "temperature.vtu", result.mesh, result.T_C)
     hb = dict(result.heat_balance)
     hb.update({k: result.thermal_info[k] for k in ("converged", "fixed_point_iterations", "linear_residual")})
