@@ -4,7 +4,12 @@ One set of axial stations serves all components, so that screw, nut and spacer n
 wherever the parts overlap (the balls and the thermal connections then link nodes directly).
 The stations are the part ends, the bearing-seat ends, the load and sensor points and every ball's
 axial position; each interval between them is split into equal elements no longer than
-``spec.beam.element_size_mm``.
+``spec.beam.element_size_mm``.  The load and sensor points and the ball-zone centre need not be
+nodes (the load goes to the nearest node, the readings are interpolated on the linear
+elements): one closer than :data:`MIN_GAP_OF_SIZE` element sizes to another station is left
+out, because a bar that short is so stiff against its neighbours that the Newton solve of the
+thermal load stalls at round-off (measured: the sensor 1 um beside its fixture's point, 10 mm
+elements, "line search failed").
 
 Ball positions: the balls of a nut sit along the helix over its loaded turns
 (``spec.thread_range_mm``), equally spaced in helix arc length; the helix advances uniformly in x
@@ -23,6 +28,7 @@ from .sensor import ball_zone_centre_mm, sensor_points_mm
 
 NUTS = ("nut1", "nut2")
 MERGE_TOL_M = 1e-9
+MIN_GAP_OF_SIZE = 0.01  # an optional station this many element sizes from another is left out (failed below 3e-3)
 
 
 @dataclass(frozen=True)
@@ -91,6 +97,17 @@ def _stations(points_m: np.ndarray, h_m: float) -> np.ndarray:
     return np.concatenate([starts + local * steps, p[-1:]])
 
 
+def _with_optional(required_m: np.ndarray, optional_m: np.ndarray, min_gap_m: float) -> np.ndarray:
+    """``required_m`` and those of ``optional_m`` (in order) that lie on a station already (within
+    MERGE_TOL_M, merged there) or at least ``min_gap_m`` from every station kept so far."""
+    kept = list(required_m)
+    for x in optional_m:
+        d = np.min(np.abs(np.asarray(kept) - x)) if kept else np.inf
+        if d <= MERGE_TOL_M or d >= min_gap_m:
+            kept.append(x)
+    return np.asarray(kept)
+
+
 def _index_of(nodes: np.ndarray, x: np.ndarray, what: str) -> np.ndarray:
     i = np.clip(np.searchsorted(nodes, x - 0.5 * MERGE_TOL_M), 0, len(nodes) - 1)
     if np.any(np.abs(nodes[i] - x) > MERGE_TOL_M):
@@ -110,8 +127,9 @@ def layout(spec) -> BeamLayout:
         ends_mm += list(getattr(spec, n).body_range_mm)
     x_load = load_point_mm(spec)
     x_sensor, x_screw = sensor_points_mm(spec)
-    ends_mm += [x_load, x_sensor, x_screw, ball_zone_centre_mm(spec)]
-    stations = _stations(np.concatenate([1e-3 * np.asarray(ends_mm), balls["nut1"], balls["nut2"]]), h_m)
+    required = np.concatenate([1e-3 * np.asarray(ends_mm), balls["nut1"], balls["nut2"]])
+    optional = 1e-3 * np.array([x_screw, x_sensor, x_load, ball_zone_centre_mm(spec)])  # the first one kept wins
+    stations = _stations(_with_optional(required, optional, MIN_GAP_OF_SIZE * h_m), h_m)
 
     nodes = {}
     for c in comps:

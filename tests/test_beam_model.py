@@ -48,6 +48,27 @@ def test_layout_has_every_ball_and_part_end_as_node(bench_spec):
         assert np.min(np.abs(lay.nodes_x_m["screw"] * 1e3 - x_mm)) < 1e-6
 
 
+@pytest.mark.parametrize("offset_mm", [1e-3, 0.05])
+def test_a_sensor_point_beside_another_station_runs_and_reads_as_interpolated(bench_spec, offset_mm):
+    """The displacement sensor 1 um (or 50 um) beside its fixture's point: not a node of its own
+    (a bar that short stalled the thermal Newton solve: "line search failed"); the thermal solve
+    converges and the reading equals the linear interpolation of the layout without it, which
+    is the reference layout.  Independent check: the reading at the shifted point differs from
+    the one at the fixture's point by the nut's strain over that micrometre at most."""
+    s = bench_spec.with_value("sensors.displacement.nut_x_mm", 428.0 + offset_mm)
+    lay, ref_lay = beam.layout(s), beam.layout(bench_spec)
+    for comp in ref_lay.nodes_x_m:
+        np.testing.assert_array_equal(lay.nodes_x_m[comp], ref_lay.nodes_x_m[comp])
+    r1 = beam.thermal1d.solve(s)
+    temps = {c: np.interp(x, *r1.fields[c]) for c, x in lay.nodes_x_m.items() if c in r1.fields}
+    moved, ref = beam.solve(s, temps, layout=lay), beam.solve(bench_spec, temps, layout=ref_lay)
+    assert moved.converged, moved.message
+    shift = np.asarray(moved.displacement_um) - np.asarray(ref.displacement_um)
+    u_nut1 = np.asarray(ref.node_displacement_um["nut1"])  # (steps, nodes)
+    strain = np.max(np.abs(np.diff(u_nut1, axis=1) / np.diff(lay.nodes_x_m["nut1"] * 1e6)))
+    assert np.max(np.abs(shift)) <= strain * offset_mm * 1e3 + 1e-9
+
+
 # ----------------------------------------------------------------------------- bar closed forms
 def _screw_block(bench_spec):
     """The screw's bar stiffness alone (nuts detached), fixed at x = 0."""

@@ -97,15 +97,19 @@ def _assert_names_the_field(exc):
     assert _NAMES_A_RULE.search(str(exc)), str(exc)
 
 
-@settings(max_examples=400, **COMMON)
-@given(mutated_specs())
-def test_every_spec_field_runs_or_is_refused_by_name(case):
+def _runs_or_is_refused_by_name(case):
     data, names = case
     kind, detail, exc = fz.run_cheap_exc(data)
     event(kind)
     assert kind in (fz.RAN, fz.CLEAN), (names, kind, detail)
     if kind == fz.CLEAN:
         _assert_names_the_field(exc)
+
+
+@settings(max_examples=400, **COMMON)
+@given(mutated_specs())
+def test_every_spec_field_runs_or_is_refused_by_name(case):
+    _runs_or_is_refused_by_name(case)
 
 
 NUMERIC = [f for f in FIELDS if f.kind in (float, int) and isinstance(fz.get_path(REF, f.path), (int, float))]
@@ -127,12 +131,7 @@ def perturbed_specs(draw):
 @settings(max_examples=200, **COMMON)
 @given(perturbed_specs())
 def test_valid_perturbations_run_or_are_refused_by_name(case):
-    data, names = case
-    kind, detail, exc = fz.run_cheap_exc(data)
-    event(kind)
-    assert kind in (fz.RAN, fz.CLEAN), (names, kind, detail)
-    if kind == fz.CLEAN:
-        _assert_names_the_field(exc)
+    _runs_or_is_refused_by_name(case)
 
 
 @settings(max_examples=150, **COMMON)
