@@ -43,6 +43,9 @@ PARTIAL_SUFFIX = ".partial"
 # what a point imports (a worker waiting for the first mesh imports them meanwhile)
 POINT_MODULES = ("ballscrew.pipeline.run", "ballscrew.pipeline.engineer", "fem3d.problem", "fem3d.thermal",
                  "fem3d.tetmesh", "reduce", "beam", "pyamg")  # fmt: skip
+# what the plots import (0.6 s a process): imported with them when there are plots to draw, so that
+# the workers draw at once when the last point is in
+PLOT_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.font_manager")
 
 
 def spec_digest(spec) -> str:
@@ -102,7 +105,7 @@ def _error_row(message: str) -> dict:
     return {"error": " ".join(str(message).split())}
 
 
-def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir) -> tuple[dict, dict, dict]:
+def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir, modules=POINT_MODULES) -> tuple[dict, dict, dict]:
     """One mesh task per geometry: (mesh future key -> (future, its points' indices), point index -> spec,
     error rows of the points that are not valid specs)."""
     from ballscrew.pipeline.cache import MESH_SECTIONS, stage_key
@@ -121,18 +124,18 @@ def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir) -> tuple[dict, 
     for members in groups.values():
         future = engine.submit(pt.build_mesh, specs[members[0]], cache_dir, priority=10)
         meshes[future.key] = (future, members)
-    engine.import_on_workers(POINT_MODULES)  # after the meshes: a free worker imports, a busy one meshes
+    engine.import_on_workers(modules)  # after the meshes: a free worker imports, a busy one meshes
     return meshes, specs, errors
 
 
-def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, done0: int) -> dict:
+def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, done0: int, modules=POINT_MODULES):
     """Rows of the points ``todo`` (index -> row), each passed to ``record`` as it arrives.
 
     A geometry's points are submitted once its mesh is in the cache, as tasks of their own with
     no dependency: dask then hands each to whichever worker is free (a dependency on the mesh
     task would tie them all to the worker that meshed and leave the balance to work stealing:
     measured, one worker of two ran 11 of 20 points and the other stood idle)."""
-    meshes, specs, rows = _mesh_tasks(engine, spec, plan, todo, cache_dir)
+    meshes, specs, rows = _mesh_tasks(engine, spec, plan, todo, cache_dir, modules)
     total, done = len(plan.points), done0
     for i, row in rows.items():
         record(i, row)
@@ -229,7 +232,8 @@ def sweep(spec, vary: dict, *, samples: int | None = None, seed: int = 0, out=No
     try:
         info = eng.describe()
         record = partial.append if partial is not None else (lambda i, r: None)
-        rows.update(_execute(eng, s, plan, todo, cache, record, progress, len(rows)))
+        modules = POINT_MODULES + (PLOT_MODULES if out is not None and plots else ())
+        rows.update(_execute(eng, s, plan, todo, cache, record, progress, len(rows), modules))
         df = frame(s, plan, rows)
         pngs = render_plots(df, plan.paths, plan.method, s.name, eng) if (out is not None and plots) else {}
     finally:
