@@ -33,16 +33,23 @@ log = logging.getLogger(__name__)
 TASK_SEED = 0  # numpy's global seed inside every task
 CONNECT_TIMEOUT_S = 30.0
 
-#: dask settings of the workers a LocalCluster starts (measured on the bench mesh, 2-core machine:
+#: dask settings of a LocalCluster and its workers (measured on the bench mesh, 2-core machine:
 #: a sweep point took 2.4 s in a default worker, 1.8 s in a plain process, 1.8 s with these):
 #: - dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 so that idle workers hand memory back; a fixed
 #:   threshold also switches off glibc's dynamic mmap threshold, so every large numpy temporary of
 #:   the CG and beam solves is mapped and unmapped afresh (page faults: +25 % per point); None
 #:   leaves glibc's default;
-#: - the statistical profiler samples the task's thread every 10 ms, for the dashboard alone.
+#: - the statistical profiler samples the task's thread every 10 ms, for the dashboard alone;
+#: - the event loops' watchdog tick (20 ms), the memory monitors of worker and nanny (100 ms) and
+#:   the system monitor (500 ms) wake every process, the client's too, which on 2 cores takes its
+#:   time from the workers: with the slower rates below the client spent 0.8 s of CPU instead of
+#:   1.3 s on a 6-point sweep of 12.5 s, the workers 2-5 % less.
 WORKER_CONFIG = {
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
 }
 
 
@@ -136,10 +143,10 @@ class Engine:
             import dask
 
             n = workers or default_workers()
-            with dask.config.set(WORKER_CONFIG):  # read by each nanny as it starts its worker
+            with dask.config.set(WORKER_CONFIG):  # read by the scheduler, each nanny and worker, the client
                 self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                              dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
-            self.client = Client(self._cluster)
+                self.client = Client(self._cluster)
         self.scheduler = scheduler
 
     # ------------------------------------------------------------------ lifetime
