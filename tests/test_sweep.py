@@ -242,3 +242,13 @@ def test_a_run_on_the_mesh_a_study_cached_writes_the_same_mesh_file(swept, coars
     assert on_study.cache_hits["mesh"]
     ballscrew.run(coarse, tmp_path / "b", cache_dir=None, render=False)  # meshes itself, no cache
     assert (tmp_path / "a" / "mesh.msh").read_bytes() == (tmp_path / "b" / "mesh.msh").read_bytes()
+
+
+def test_plots_show_a_spec_name_with_dollars_as_written(swept):
+    """A spec named like TeX (``$\\foo$``) is the user's text in the plot titles, not mathtext
+    (which would refuse the unknown ``\\foo`` while drawing)."""
+    from ballscrew.studies.outputs import render_plots
+
+    df, _ = swept
+    pngs = render_plots(df, list(GRID), "grid", r"$\foo$ bench")
+    assert len(pngs) == 10 and all(png[:8] == b"\x89PNG\r\n\x1a\n" for png in pngs.values())

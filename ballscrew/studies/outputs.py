@@ -88,6 +88,17 @@ def _legend(fig, subplots, lines, width: float, nrow: int, title: str) -> None:
 
 
 def plot_against(path: str, columns: list[str], title: str, rule, df, paths: list[str], method: str) -> bytes:
+    """PNG of the output ``columns`` of ``df`` against the varied field ``path`` (:func:`_draw`),
+    with mathtext off: a spec name or field like ``$x$`` is the user's text, as in the run's plots."""
+    import matplotlib
+
+    from ballscrew.pipeline.plots import PLAIN_TEXT
+
+    with matplotlib.rc_context(PLAIN_TEXT):
+        return _draw(path, columns, title, rule, df, paths, method)
+
+
+def _draw(path: str, columns: list[str], title: str, rule, df, paths: list[str], method: str) -> bytes:
     """PNG of the output ``columns`` of ``df`` against the varied field ``path``.
 
     One subplot per name ``re.sub(*rule, column)`` gives (``rule`` None: one per column), its
@@ -146,8 +157,9 @@ def plot_jobs(df, paths: list[str], spec_name: str) -> list[tuple]:
 
 
 def render_plots(df, paths: list[str], method: str, spec_name: str, engine=None) -> dict:
-    """File name -> PNG bytes of every plot, drawn on ``engine``'s workers when one is given."""
-    jobs = plot_jobs(df, paths, spec_name)
+    """File name -> PNG bytes of every plot, drawn on ``engine``'s workers when one is given, the
+    plots with the most subplots first (they take longest: the workers then finish together)."""
+    jobs = sorted(plot_jobs(df, paths, spec_name), key=lambda job: -len(_subplots(job[2], job[4])))
     items = [job[1:] for job in jobs]  # (path, columns, title, rule)
     if engine is None:
         return {job[0]: plot_against(*item, df, paths, method) for job, item in zip(jobs, items)}

@@ -45,7 +45,7 @@ POINT_MODULES = ("ballscrew.pipeline.run", "ballscrew.pipeline.engineer", "fem3d
                  "fem3d.tetmesh", "reduce", "beam", "pyamg")  # fmt: skip
 # what the plots import (0.6 s a process): imported with them when there are plots to draw, so that
 # the workers draw at once when the last point is in
-PLOT_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.font_manager")
+PLOT_MODULES = ("ballscrew.pipeline.plots", "matplotlib.figure", "matplotlib.backends.backend_agg")
 
 
 def spec_digest(spec) -> str:
