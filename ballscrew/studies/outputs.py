@@ -76,14 +76,14 @@ def _legend(fig, subplots, lines, width: float, nrow: int, title: str) -> None:
         handles += [Line2D([], [], color=f"C{k % 10}", marker="o", ms=3, lw=1) for k in range(len(lines))]
         labels += [label for _, label in lines]
     per_row = max(1, int(width // LEGEND_ENTRY_IN))
-    top_in = 0.45 + LEGEND_ROW_IN * math.ceil(len(labels) / per_row)
-    height = SUBPLOT_IN[1] * nrow + top_in - 0.45
+    legend_in = LEGEND_ROW_IN * math.ceil(len(labels) / per_row)
+    height = SUBPLOT_IN[1] * nrow + legend_in
     fig.set_size_inches(width, height)
     fig.suptitle(title, fontsize=10, x=0.01, ha="left", y=1 - 0.1 / height)
     if handles:
         fig.legend(handles, labels, fontsize=6, loc="upper left", bbox_to_anchor=(0.01, 1 - 0.32 / height),
                    ncol=per_row, frameon=False)  # fmt: skip
-    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.5 / height, top=1 - (top_in + 0.3) / height, wspace=0.3,
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.5 / height, top=1 - (0.75 + legend_in) / height, wspace=0.3,
                         hspace=0.6)  # fmt: skip
 
 

@@ -146,22 +146,19 @@ def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, 
     pending = engine.as_completed([f for f, _ in meshes.values()])
     try:
         for fut in pending:
-            value = fut.result()
-            if fut.key in meshes:
+            value, finished = fut.result(), {}
+            if fut.key not in meshes:  # a point
+                finished[points[fut.key]] = _error_row(value.describe()) if isinstance(value, TaskFailure) else value
+            elif isinstance(value, TaskFailure):  # the geometry cannot be meshed: every point of it fails
+                finished = {i: _error_row(value.describe()) for i in meshes[fut.key][1]}
+            else:  # the mesh is in the cache: its points go to whichever worker is free
                 for i in meshes[fut.key][1]:
-                    if isinstance(value, TaskFailure):  # the geometry cannot be meshed: every point of it fails
-                        rows[i] = _error_row(value.describe())
-                    else:
-                        point = engine.submit(pt.run_point, specs[i], cache_dir)
-                        points[point.key] = i
-                        pending.add(point)
-                        continue
-                    record(i, rows[i])
-                    done += 1
-            else:
-                i = points[fut.key]
-                rows[i] = _error_row(value.describe()) if isinstance(value, TaskFailure) else value
-                record(i, rows[i])
+                    point = engine.submit(pt.run_point, specs[i], cache_dir)
+                    points[point.key] = i
+                    pending.add(point)
+            for i, row in finished.items():
+                rows[i] = row
+                record(i, row)
                 done += 1
             if progress is not None:
                 progress("sweep points", done, total)
