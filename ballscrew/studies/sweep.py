@@ -43,9 +43,9 @@ PARTIAL_SUFFIX = ".partial"
 # what a point imports (a worker waiting for the first mesh imports them meanwhile)
 POINT_MODULES = ("ballscrew.pipeline.run", "ballscrew.pipeline.engineer", "fem3d.problem", "fem3d.thermal",
                  "fem3d.tetmesh", "reduce", "beam", "pyamg")  # fmt: skip
-# what the plots import (0.6 s a process): imported with them when there are plots to draw, so that
-# the workers draw at once when the last point is in
-PLOT_MODULES = ("ballscrew.pipeline.plots", "matplotlib.figure", "matplotlib.backends.backend_agg")
+# what the plots import (1 s a process, pandas to unpickle the table): imported with them when there
+# are plots to draw, so that the workers draw at once when the last point is in
+PLOT_MODULES = ("pandas", "ballscrew.pipeline.plots", "matplotlib.figure", "matplotlib.backends.backend_agg")
 
 
 def spec_digest(spec) -> str:
@@ -136,6 +136,8 @@ def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, 
     task would tie them all to the worker that meshed and leave the balance to work stealing:
     measured, one worker of two ran 11 of 20 points and the other stood idle)."""
     meshes, specs, rows = _mesh_tasks(engine, spec, plan, todo, cache_dir, modules)
+    import pandas  # noqa: F401  for the table at the end (0.35 s): imported while the first mesh is built
+
     total, done = len(plan.points), done0
     for i, row in rows.items():
         record(i, row)
