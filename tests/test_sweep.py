@@ -244,6 +244,28 @@ def test_a_run_on_the_mesh_a_study_cached_writes_the_same_mesh_file(swept, coars
     assert (tmp_path / "a" / "mesh.msh").read_bytes() == (tmp_path / "b" / "mesh.msh").read_bytes()
 
 
+def test_the_mesh_a_study_made_from_its_cad_task_is_the_mesh_of_the_assembly(swept, coarse, tmp_path):
+    """The study builds the CAD in one task and meshes its STEP file in another (another worker):
+    the cached STEP is the assembly's, and the cached mesh is the one fem3d makes from the
+    assembly in one call, array for array."""
+    import cad
+    from fem3d.mesh import mesh_spec
+    from fem3d.tetmesh import load_npz
+
+    _, out = swept
+    (entry,) = [p for p in (out.parent / "cache" / "mesh").iterdir() if not p.name.startswith(".")]
+    step = cad.export_step(cad.build_assembly(coarse), tmp_path / "assembly.step")
+    assert (entry / "assembly.step").read_bytes() == step.read_bytes()
+    cached, direct = load_npz(entry / "mesh.npz"), mesh_spec(coarse)
+    assert cached.part_names == direct.part_names
+    for name in ("points_m", "tets", "tet_part"):
+        assert np.array_equal(getattr(cached, name), getattr(direct, name)), name
+    assert {r: f.tolist() for r, f in cached.facets.items()} == {r: f.tolist() for r, f in direct.facets.items()}
+    from ballscrew.pipeline.run import prepare_step
+
+    assert prepare_step(coarse, out.parent / "cache") is None  # the mesh is cached: no CAD again
+
+
 def test_plots_show_a_spec_name_with_dollars_as_written(swept):
     """A spec named like TeX (``$\\foo$``) is the user's text in the plot titles, not mathtext
     (which would refuse the unknown ``\\foo`` while drawing)."""

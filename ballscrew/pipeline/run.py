@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import shutil
 import time
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -116,10 +117,13 @@ def _wrap(stage: str, fn, *args, **kwargs):
 
 
 # --------------------------------------------------------------------------- stages
-def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, scratch: Path, msh: bool = True):
+def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, scratch: Path, msh: bool = True,
+                step: bytes | None = None):  # fmt: skip
     """(mesh, STEP path, MSH path) of ``s``, from the cache or built and stored there.  ``msh``
     False leaves the MSH file out of a new entry (a study needs only mesh.npz; a run on that
-    entry later writes its mesh.msh from the mesh itself, :func:`write_outputs`)."""
+    entry later writes its mesh.msh from the mesh itself, :func:`write_outputs`).  ``step``: the
+    assembly's STEP file as :func:`build_step` gives it, built in another process (a study's
+    CAD task); else the CAD is built here.  Either way the mesh is made from that file."""
     from fem3d.tetmesh import load_npz, save_npz
 
     key = stage_key(s, "mesh", MESH_SECTIONS)
@@ -131,16 +135,20 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
         return mesh, entry / "assembly.step", entry / "mesh.msh"
     hits["cad"] = hits["mesh"] = False
 
-    import cad
     from fem3d import mesh as fmesh
 
-    with clock.stage("cad"):
-        assembly = _wrap("cad", cad.build_assembly, s)
+    step_path = scratch / "cad" / "assembly.step"  # not where write() puts the entry's copy without a cache
+    step_path.parent.mkdir()
+    if step is None:
+        with clock.stage("cad"):
+            _wrap("cad", build_step, s, step_path)
+    else:
+        step_path.write_bytes(step)
     with clock.stage("mesh"):
-        mesh = _wrap("mesh", fmesh.mesh_spec, s, assembly=assembly)
+        mesh = _wrap("mesh", fmesh.mesh_spec, s, step=step_path)
 
     def write(folder: Path):
-        cad.export_step(assembly, folder / "assembly.step")
+        shutil.copyfile(step_path, folder / "assembly.step")
         if msh:
             fmesh.write_msh(folder / "mesh.msh", mesh)
         save_npz(mesh, folder / "mesh.npz")
@@ -150,6 +158,13 @@ def _stage_mesh(s, cache: StageCache, force: bool, clock: _Clock, hits: dict, sc
         write(scratch)
         stored = scratch
     return mesh, stored / "assembly.step", stored / "mesh.msh"
+
+
+def build_step(s, path: Path) -> Path:
+    """The CAD assembly of ``s`` (cadquery) written as STEP to ``path``, the file the mesher reads."""
+    import cad
+
+    return cad.export_step(cad.build_assembly(s), path)
 
 
 def section_cuts(mesh, nodes_x_m: dict):
@@ -357,15 +372,33 @@ def run(
         return _run(s, out, cache, force, clock, hits, render, scratch, inputs)
 
 
-def prepare_mesh(spec, cache_dir="default") -> str:
-    """Build the CAD assembly and the mesh of ``spec`` into the stage cache unless they are there;
-    returns the mesh's cache key.  For studies: the points sharing a geometry then find their mesh
-    in the cache, and :func:`run` of each gives the numbers of a run on its own."""
+def _study_cache(cache_dir) -> StageCache:
     cache = StageCache(default_cache_dir() if cache_dir == "default" else cache_dir)
     if cache.root is None:
-        raise ValueError("prepare_mesh needs a cache folder")
+        raise ValueError("a study's mesh needs a cache folder")
+    return cache
+
+
+def prepare_step(spec, cache_dir="default") -> bytes | None:
+    """The STEP file of ``spec``'s CAD assembly, for :func:`prepare_mesh` in another process; None
+    if the mesh is in the stage cache already.  A study builds the CAD in one worker and meshes
+    in another: the second imports no CAD kernel (2.5 s) and the first imports the solvers
+    meanwhile."""
+    cache = _study_cache(cache_dir)
+    if cache.lookup("mesh", stage_key(spec, "mesh", MESH_SECTIONS)) is not None:
+        return None
+    with scratch_mod.temporary_directory("ballscrew-cad-") as scratch:
+        return _wrap("cad", build_step, spec, scratch / "assembly.step").read_bytes()
+
+
+def prepare_mesh(spec, cache_dir="default", step: bytes | None = None) -> str:
+    """Build the CAD assembly (unless ``step``, from :func:`prepare_step`) and the mesh of ``spec``
+    into the stage cache unless they are there; returns the mesh's cache key.  For studies: the
+    points sharing a geometry then find their mesh in the cache, and :func:`run` of each gives the
+    numbers of a run on its own."""
+    cache = _study_cache(cache_dir)
     with scratch_mod.temporary_directory("ballscrew-mesh-") as scratch:
-        _stage_mesh(spec, cache, False, _Clock(None), {}, scratch, msh=False)  # MSH: 0.4 s no point needs
+        _stage_mesh(spec, cache, False, _Clock(None), {}, scratch, msh=False, step=step)  # MSH: 0.4 s no point needs
     return stage_key(spec, "mesh", MESH_SECTIONS)
 
 
@@ -424,8 +457,6 @@ def _run(s, out, cache, force, clock, hits, render, scratch: Path, inputs=()) ->
 
 def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Path, render: bool = True):
     """Every file of docs/formats.md (but summary.json, written last by :func:`run`) into ``folder``."""
-    import shutil
-
     import beam
     from fem3d import vtk as fvtk
 

@@ -70,13 +70,21 @@ def row_of(result) -> dict:
     return {k: (np.nan if v is None else (v if isinstance(v, str) else float(v))) for k, v in row.items()}
 
 
-def build_mesh(spec, cache_dir) -> str:
-    """The CAD assembly and mesh of ``spec``'s geometry built into the stage cache ``cache_dir``
-    (unless there); its cache key.  The pipeline is imported here, in the worker: the client of
-    a study needs neither it nor the CAD kernel."""
+def build_step(spec, cache_dir) -> bytes | None:
+    """The STEP file of ``spec``'s CAD assembly for :func:`build_mesh`, None if its mesh is in the
+    stage cache ``cache_dir`` already.  The pipeline is imported here, in the worker: the client
+    of a study needs neither it nor the CAD kernel."""
+    from ballscrew.pipeline.run import prepare_step
+
+    return prepare_step(spec, cache_dir)
+
+
+def build_mesh(spec, cache_dir, step: bytes) -> str:
+    """The mesh of ``spec``'s geometry from its STEP file built into the stage cache ``cache_dir``
+    (unless there); its cache key."""
     from ballscrew.pipeline.run import prepare_mesh
 
-    return prepare_mesh(spec, cache_dir)
+    return prepare_mesh(spec, cache_dir, step=step)
 
 
 _CACHES: dict = {}  # cache folder -> StageCache of this process, keeping its last meshes loaded

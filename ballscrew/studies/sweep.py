@@ -5,7 +5,8 @@ public pipeline (:func:`.point.run_point`) on an :class:`~.engine.Engine`, and r
 per point as a pandas DataFrame sorted by point index, the same whatever the number of workers.
 
 - **Mesh once per geometry.** The points are grouped by the mesh's content key; one task per
-  group builds the mesh into the stage cache, the group's points run after it and find it there.
+  group builds the CAD and a second one the mesh into the stage cache, the group's points run
+  after it and find it there.
   On a cluster of several machines the cache folder must be shared (or each worker meshes a
   geometry once on its own).
 - **Failures are rows.** A point whose spec is invalid as a whole (checked in the client, before
@@ -106,7 +107,7 @@ def _error_row(message: str) -> dict:
 
 
 def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir, modules=POINT_MODULES) -> tuple[dict, dict, dict]:
-    """One mesh task per geometry: (mesh future key -> (future, its points' indices), point index -> spec,
+    """One CAD task per geometry: (future key -> (future, its points' indices), point index -> spec,
     error rows of the points that are not valid specs)."""
     from ballscrew.pipeline.cache import MESH_SECTIONS, stage_key
 
@@ -120,22 +121,27 @@ def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir, modules=POINT_M
             errors[i] = _error_row(f"internal error ({type(exc).__name__}): {exc}")
         else:
             groups[stage_key(specs[i], "mesh", MESH_SECTIONS)].append(i)
-    meshes = {}
+    cads = {}
     for members in groups.values():
-        future = engine.submit(pt.build_mesh, specs[members[0]], cache_dir, priority=10)
-        meshes[future.key] = (future, members)
-    engine.import_on_workers(modules)  # after the meshes: a free worker imports, a busy one meshes
-    return meshes, specs, errors
+        future = engine.submit(pt.build_step, specs[members[0]], cache_dir, priority=10)
+        cads[future.key] = (future, members)
+    engine.import_on_workers(modules)  # after the CAD: a free worker imports, a busy one builds
+    return cads, specs, errors
 
 
 def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, done0: int, modules=POINT_MODULES):
     """Rows of the points ``todo`` (index -> row), each passed to ``record`` as it arrives.
 
-    A geometry's points are submitted once its mesh is in the cache, as tasks of their own with
-    no dependency: dask then hands each to whichever worker is free (a dependency on the mesh
-    task would tie them all to the worker that meshed and leave the balance to work stealing:
-    measured, one worker of two ran 11 of 20 points and the other stood idle)."""
-    meshes, specs, rows = _mesh_tasks(engine, spec, plan, todo, cache_dir, modules)
+    A geometry goes through two tasks: its CAD (the STEP file, or None if the mesh is in the
+    cache already), then its mesh from that file.  The worker that built the CAD goes on to
+    import the solvers it has not yet loaded (a queued task of its own), so the mesh goes to
+    another, free, worker, which needs no CAD kernel: on 2 workers both start their points about
+    0.6 s sooner than when one worker built CAD and mesh and then imported.  A geometry's points
+    are submitted once its mesh is in the cache, as tasks of their own with no dependency: dask
+    then hands each to whichever worker is free (a dependency on the mesh task would tie them
+    all to the worker that meshed and leave the balance to work stealing: measured, one worker of
+    two ran 11 of 20 points and the other stood idle)."""
+    cads, specs, rows = _mesh_tasks(engine, spec, plan, todo, cache_dir, modules)
     import pandas  # noqa: F401  for the table at the end (0.35 s): imported while the first mesh is built
 
     total, done = len(plan.points), done0
@@ -145,16 +151,21 @@ def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, 
     if progress is not None:
         progress("sweep points", done, total)
     points: dict = {}  # future key -> point index
-    pending = engine.as_completed([f for f, _ in meshes.values()])
+    geometries = {key: members for key, (_, members) in cads.items()}  # CAD or mesh future key -> points
+    pending = engine.as_completed([f for f, _ in cads.values()])
     try:
         for fut in pending:
             value, finished = fut.result(), {}
-            if fut.key not in meshes:  # a point
+            if fut.key not in geometries:  # a point
                 finished[points[fut.key]] = _error_row(value.describe()) if isinstance(value, TaskFailure) else value
-            elif isinstance(value, TaskFailure):  # the geometry cannot be meshed: every point of it fails
-                finished = {i: _error_row(value.describe()) for i in meshes[fut.key][1]}
+            elif isinstance(value, TaskFailure):  # the geometry cannot be built or meshed: every point of it fails
+                finished = {i: _error_row(value.describe()) for i in geometries[fut.key]}
+            elif fut.key in cads and value is not None:  # the STEP file: mesh it on whichever worker is free
+                mesh = engine.submit(pt.build_mesh, specs[geometries[fut.key][0]], cache_dir, value, priority=10)
+                geometries[mesh.key] = geometries[fut.key]
+                pending.add(mesh)
             else:  # the mesh is in the cache: its points go to whichever worker is free
-                for i in meshes[fut.key][1]:
+                for i in geometries[fut.key]:
                     point = engine.submit(pt.run_point, specs[i], cache_dir)
                     points[point.key] = i
                     pending.add(point)
