@@ -201,8 +201,11 @@ def _ranking_lines(d: Diagnosis) -> list[str]:
     lines = [
         "## Effect ranking (each effect fitted alone)",
         "",
-        "RMS normalised by the measurement std, after calibrating the nuisance material data within their "
-        "tolerances; held-out: leave one test out (n/a: not computed).",
+        "delta_bic: chi2 of the nominal model minus the effect's BIC, both on residuals whitened by the "
+        "model covariance (material tolerances and mesh error); positive favours the effect, 6 or more is "
+        "strong evidence.  RMS: residuals in measurement stds after calibrating the nuisance material data "
+        "within their tolerances, so it can move less than chi2 (or even rise) when the covariance absorbed "
+        "part of the nominal gap; held-out: leave one test out (n/a: not computed).",
         "",
     ]
     rows = [
