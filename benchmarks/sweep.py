@@ -11,7 +11,7 @@ tenant of the host: the same 1-worker sweep took 47.7 s and 58.6 s a few minutes
 cold run and each sweep run ``--repeat`` times, interleaved (cold, 1 worker, 2 workers, cold,
 ...); every run is printed, and the figures use each one's fastest run (as ``timeit`` does).
 
-    .venv/bin/python benchmarks/sweep.py [--workers 1,2] [--repeat 2] [--spec SPEC]
+    .venv/bin/python benchmarks/sweep.py [--workers 1,2] [--repeat 3] [--spec SPEC]
 """
 
 import argparse
@@ -42,7 +42,7 @@ def timed(cmd, cache: Path) -> float:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", default="1,2", help="comma-separated worker counts")
-    ap.add_argument("--repeat", type=int, default=2, help="runs of each configuration; the fastest counts")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each configuration; the fastest counts")
     ap.add_argument("--spec", default=str(ROOT / "examples" / "reference_bench.toml"))
     args = ap.parse_args(argv)
     counts = [int(w) for w in args.workers.split(",")]
