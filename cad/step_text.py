@@ -148,3 +148,22 @@ def canonical(text: str, names: dict[str, str] | None = None) -> str:
     new = {old: f"#{cut + k}" for k, old in enumerate(order)}
     styles = "".join(f"#{cut + k} = {_compact(_renamed(bodies[old], new))};\n" for k, old in enumerate(order))
     return head + sep + data[: spans[cut][0]].rstrip(" ") + "\n" + styles + sep2 + tail
+
+
+_PRODUCT = re.compile(r"(#\d+\s*=\s*PRODUCT\()'(?:[^']|'')*'\s*,\s*'(?:[^']|'')*'")
+
+
+def with_root_name(text: str, name: str) -> str:
+    """STEP ``text`` of an assembly (as :func:`canonical` gives it) with the assembly, its root
+    product, named ``name`` (id and name, :func:`step_string`).
+
+    The stage cache keys a mesh and its STEP file by the geometry alone, so the cached file may
+    carry the name of another spec of the same geometry; a run writes its own name with this.
+    OCC writes the root product first, before the parts'.  The entity is written on one line
+    (OCC continues a long one on the next), so the file is the same whichever name the cache held.
+    """
+    s = step_string(name)
+    new, n = _PRODUCT.subn(lambda m: f"{m.group(1)}'{s}','{s}'", text, count=1)
+    if n != 1:
+        raise ValueError("STEP text without a PRODUCT entity: not an assembly written by cad.export_step")
+    return new

@@ -361,3 +361,32 @@ def test_non_ascii_names_round_trip_through_step(tmp_path):
     assert back.name == s.name
     assert [c.name for c in back.children] == list(s.parts)
     assert os.path.getsize(tmp_path / "a.step") > 10_000
+
+
+def test_a_run_names_the_cached_step_file_after_its_own_spec(tmp_path):
+    """The mesh cache is keyed by the geometry alone: a run of a renamed spec finds the STEP file
+    of the first name and writes it under its own, the same bytes as from a fresh export under
+    that name (whatever the cache held), and the same file as that export but for OCC's line wrap."""
+    import re
+
+    import cadquery as cq
+
+    import cad
+    from ballscrew.pipeline.run import write_step
+
+    a = spec_mod.load(REF)
+    b = a.with_value("name", "Prüfstand Ø40 — α' 2")
+    cad.export_step(cad.build_assembly(a), tmp_path / "a.step")
+    cad.export_step(cad.build_assembly(b), tmp_path / "b.step")
+    assert (tmp_path / "a.step").read_bytes() != (tmp_path / "b.step").read_bytes()
+    for src, dest, name in (("a", "a_as_b", b.name), ("b", "b_as_b", b.name), ("b", "b_as_a", a.name)):
+        write_step(tmp_path / f"{src}.step", tmp_path / f"{dest}.step", name)
+    assert (tmp_path / "a_as_b.step").read_bytes() == (tmp_path / "b_as_b.step").read_bytes()
+    assert (tmp_path / "b_as_a.step").read_bytes() == (tmp_path / "a.step").read_bytes()  # a short name: no wrap
+
+    def unwrapped(path):  # OCC continues a long line on the next, indented
+        return re.sub(rb"\n +", b"", path.read_bytes())
+
+    assert unwrapped(tmp_path / "a_as_b.step") == unwrapped(tmp_path / "b.step")
+    back = cq.Assembly.importStep(str(tmp_path / "a_as_b.step"))
+    assert back.name == b.name and [c.name for c in back.children] == list(b.parts)

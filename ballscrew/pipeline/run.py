@@ -167,6 +167,16 @@ def build_step(s, path: Path) -> Path:
     return cad.export_step(cad.build_assembly(s), path)
 
 
+def write_step(step_path: Path, dest: Path, name: str) -> Path:
+    """The cached STEP file ``step_path`` copied to ``dest`` with its assembly named ``name``: the
+    cache entry is shared by every spec of one geometry, whatever its name."""
+    from cad import step_text
+
+    text = step_path.read_text(encoding="latin-1")  # ASCII by ISO 10303-21; latin-1 keeps any byte
+    dest.write_text(step_text.with_root_name(text, name), encoding="latin-1")
+    return dest
+
+
 def section_cuts(mesh, nodes_x_m: dict):
     """The plane cuts of ``mesh`` at the beam nodes ``nodes_x_m`` (:func:`reduce.cut_planes`),
     made once per mesh object and node set and dropped with the mesh: a study's points on one
@@ -464,7 +474,7 @@ def write_outputs(result: RunResult, folder: Path, step_path: Path, msh_path: Pa
     from .beam_vtu import write_beam_vtu
 
     s = result.spec
-    shutil.copyfile(step_path, folder / "assembly.step")
+    write_step(step_path, folder / "assembly.step", s.name)
     if msh_path.is_file():
         shutil.copyfile(msh_path, folder / "mesh.msh")
     else:  # a cache entry made for a study (prepare_mesh) holds no MSH file
