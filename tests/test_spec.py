@@ -3,6 +3,7 @@
 import copy
 import dataclasses
 import math
+import re
 import tomllib
 from pathlib import Path
 
@@ -105,6 +106,26 @@ def test_nuts_overlapping():
     del data["spacer"]
     with pytest.raises(SpecError, match=r"nut2\.x_start_mm.*nuts overlapping"):
         spec.spec_from_dict(data)
+
+
+@pytest.mark.parametrize(
+    "field, value, named, words",
+    [  # the seat end 0.1 um before nut 1: the beam's Newton solve stalls; 10 nm: the mesher fails
+        ("screw.bearing_seat_fixed_length_mm", 419.9999, "nut1.x_start_mm", "0.0001 mm from the fixed bearing seat"),
+        ("screw.bearing_seat_fixed_length_mm", 419.99999, "nut1.x_start_mm", "1e-05 mm from the fixed bearing seat"),
+        ("table.length_mm", 67.995, "nut1.length_mm", "0.005 mm from the table's end"),
+        ("operation.stroke_mm", 751.996, "screw.bearing_seat_floating_length_mm", "0.002 mm from the band's end"),
+    ],
+)
+def test_axial_features_a_sliver_apart_are_refused(field, value, named, words):
+    with pytest.raises(SpecError, match=rf"^{re.escape(named)}: got .*{re.escape(words)}.*must coincide"):
+        load_modified(field, value)
+
+
+@pytest.mark.parametrize("value", [420.0, 419.99, 419.0])  # coincident, the smallest gap allowed, ordinary
+def test_axial_features_coincident_or_apart_load(value):
+    s = load_modified("screw.bearing_seat_fixed_length_mm", value)
+    assert s.seat_fixed_end_mm == value
 
 
 def test_bore_not_larger_than_screw():

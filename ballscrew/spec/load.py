@@ -100,6 +100,7 @@ def validate(s: Spec) -> Spec:
         _validate_transient(s)
     _check_names(s)
     _check_loads_and_balls(s)
+    _check_feature_gaps(s)
     _check_sizes(s)
     return s
 
@@ -499,6 +500,60 @@ def _check_loads_and_balls(s: Spec) -> None:
                 "balls.count_per_nut",
                 s.balls.count_per_nut,
                 f"at most {most} balls of {D:g} mm fit {nut}'s {n.turns:g} turns x {n.circuits} circuits",
+            )
+
+
+MIN_FEATURE_GAP_MM = 0.01  # axial features closer than this (but not coincident) are refused
+COINCIDENT_MM = 1e-6  # closer than this they are one position (the beam's merge tolerance, 1e-9 m)
+
+
+def _axial_features(s: Spec) -> list[tuple[float, str, str]]:
+    """(x [mm], field, what) of every axial position where the CAD splits a face or the beam has
+    a station: part and flange ends, bearing seats and housings, the working band's edges."""
+    f = [(0.0, "screw.length_mm", "the screw's start"), (s.screw.length_mm, "screw.length_mm", "the screw's end")]
+    if s.screw.bearing_seat_diameter_mm:
+        f.append((s.seat_fixed_end_mm, "screw.bearing_seat_fixed_length_mm", "the fixed bearing seat's end"))
+        f.append(
+            (s.seat_floating_start_mm, "screw.bearing_seat_floating_length_mm", "the floating bearing seat's start")
+        )
+    for nut in ("nut1", "nut2"):
+        n = getattr(s, nut)
+        f += [(n.x_start_mm, f"{nut}.x_start_mm", f"{nut}'s start"), (n.x_end_mm, f"{nut}.length_mm", f"{nut}'s end")]
+        if n.has_flange:
+            x = n.body_range_mm[0] if n.flange_at == "start" else n.body_range_mm[1]
+            f.append((x, f"{nut}.flange_length_mm", f"{nut}'s flange end"))
+    if s.table is not None:
+        a, b = s.part_range_mm("table")
+        f += [(a, "table.x_start_mm", "the table's start"), (b, "table.length_mm", "the table's end")]
+    if s.bearing_fixed is not None:
+        f.append((s.part_range_mm("bearing_fixed")[1], "bearing_fixed.length_mm", "the fixed bearing's end"))
+    if s.bearing_floating is not None:
+        f.append((s.part_range_mm("bearing_floating")[0], "bearing_floating.length_mm", "the floating bearing's start"))
+    lo, hi = s.working_band_mm
+    f += [(lo, "operation.stroke_mm", "the working band's start"), (hi, "operation.stroke_mm", "the band's end")]
+    return f
+
+
+def _check_feature_gaps(s: Spec) -> None:
+    """No two axial features a sliver apart: a face a few nanometres long fails the mesher's
+    interface matching, and a beam element 1e-5 of its neighbours' length stalls the Newton
+    solve of the thermal load (both measured on the reference spec, a bearing seat 10 nm and
+    0.1 um from nut 1's start).  The field of the feature at the larger x is named."""
+    groups: list[tuple[float, list[str], str]] = []  # coincident features as one position
+    for x, field, what in sorted(_axial_features(s), key=lambda e: e[0]):
+        if groups and x - groups[-1][0] <= COINCIDENT_MM:
+            groups[-1][1].append(what)
+        else:
+            groups.append((x, [what], field))
+    for (x0, what0, _), (x1, what1, field) in zip(groups, groups[1:]):
+        if x1 - x0 < MIN_FEATURE_GAP_MM - 1e-9:
+            section, name = field.split(".")
+            _fail(
+                field,
+                getattr(getattr(s, section), name),
+                f"{' and '.join(what1)} at x = {x1:.10g} mm {'is' if len(what1) == 1 else 'are'} {x1 - x0:.3g} mm "
+                f"from {' and '.join(what0)} at x = {x0:.10g} mm; axial features must coincide (within "
+                f"{COINCIDENT_MM:g} mm) or be at least {MIN_FEATURE_GAP_MM:g} mm apart",
             )
 
 
