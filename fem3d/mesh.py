@@ -157,10 +157,8 @@ def mesh_coaxial(inner_radius_m: float, outer_radius_m: float, length_m: float, 
     return TetMesh(raw.points_m, raw.tets, raw.tet_part, raw.part_names, raw.facets, (iface,))
 
 
-def mesh_spec(
-    spec, size_mm: float | None = None, nut_size_mm: float | None = None, assembly=None, step=None
-) -> TetMesh:
+def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = None, step=None) -> TetMesh:
     """Mesh the CAD assembly of ``spec`` (or its STEP file); see :func:`fem3d.mesh_spec.mesh_spec`."""
     from .mesh_spec import mesh_spec as _mesh_spec
 
-    return _mesh_spec(spec, size_mm=size_mm, nut_size_mm=nut_size_mm, assembly=assembly, step=step)
+    return _mesh_spec(spec, size_mm=size_mm, nut_size_mm=nut_size_mm, step=step)

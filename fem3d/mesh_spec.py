@@ -198,9 +198,7 @@ def _split_conductance_pairs(raw: g.RawMesh, rules: RoleRules):
     return points, tets, facets, interfaces
 
 
-def mesh_spec(
-    spec, size_mm: float | None = None, nut_size_mm: float | None = None, assembly=None, step=None
-) -> TetMesh:
+def mesh_spec(spec, size_mm: float | None = None, nut_size_mm: float | None = None, step=None) -> TetMesh:
     """P1 tetrahedral mesh of the assembly of ``spec``.
 
     Parameters
@@ -210,12 +208,10 @@ def mesh_spec(
         global element size [mm] (default ``spec.mesh.size_mm``).
     nut_size_mm : float, optional
         element size over the nut pair and the screw under it [mm] (default ``spec.mesh.nut_size_mm``).
-    assembly : cadquery.Assembly, optional
-        ``cad.build_assembly(spec)`` if already built (the assembly of this spec, without the helix).
     step : path, optional
-        that assembly's STEP file as :func:`cad.export_step` writes it, instead of ``assembly``: the
-        same mesh, and no CAD kernel in this process (a study meshes in a worker other than the
-        one that built the CAD).
+        the STEP file of ``cad.build_assembly(spec)`` as :func:`cad.export_step` writes it, if
+        already built: the same mesh, and no CAD kernel in this process (a study meshes in a worker
+        other than the one that built the CAD).
 
     Returns
     -------
@@ -235,7 +231,7 @@ def mesh_spec(
     rules = RoleRules(spec)
     t0 = time.perf_counter()
     if step is None:
-        assy = cad.build_assembly(spec) if assembly is None else assembly
+        assy = cad.build_assembly(spec)
     with scratch.temporary_directory("ballscrew_mesh_") as tmp, g.gmsh_session(threads=spec.mesh.threads):
         step = cad.export_step(assy, tmp / "assembly.step") if step is None else Path(step)
         part_vols = _fragment(_import_parts(step, spec.parts))

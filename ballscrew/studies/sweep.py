@@ -106,9 +106,9 @@ def _error_row(message: str) -> dict:
     return {"error": " ".join(str(message).split())}
 
 
-def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir, modules=POINT_MODULES) -> tuple[dict, dict, dict]:
-    """One CAD task per geometry: (future key -> (future, its points' indices), point index -> spec,
-    error rows of the points that are not valid specs)."""
+def _cad_tasks(engine, spec, plan: Plan, todo: list, cache_dir, modules=POINT_MODULES) -> tuple:
+    """One CAD task per geometry: (the futures, future key -> its points' indices, point index ->
+    spec, error rows of the points that are not valid specs)."""
     from ballscrew.pipeline.cache import MESH_SECTIONS, stage_key
 
     groups, errors, specs = defaultdict(list), {}, {}
@@ -121,12 +121,9 @@ def _mesh_tasks(engine, spec, plan: Plan, todo: list, cache_dir, modules=POINT_M
             errors[i] = _error_row(f"internal error ({type(exc).__name__}): {exc}")
         else:
             groups[stage_key(specs[i], "mesh", MESH_SECTIONS)].append(i)
-    cads = {}
-    for members in groups.values():
-        future = engine.submit(pt.build_step, specs[members[0]], cache_dir, priority=10)
-        cads[future.key] = (future, members)
+    futures = [engine.submit(pt.build_step, specs[members[0]], cache_dir, priority=10) for members in groups.values()]
     engine.import_on_workers(modules)  # after the CAD: a free worker imports, a busy one builds
-    return cads, specs, errors
+    return futures, {f.key: members for f, members in zip(futures, groups.values())}, specs, errors
 
 
 def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, done0: int, modules=POINT_MODULES):
@@ -141,7 +138,7 @@ def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, 
     then hands each to whichever worker is free (a dependency on the mesh task would tie them
     all to the worker that meshed and leave the balance to work stealing: measured, one worker of
     two ran 11 of 20 points and the other stood idle)."""
-    cads, specs, rows = _mesh_tasks(engine, spec, plan, todo, cache_dir, modules)
+    cads, geometries, specs, rows = _cad_tasks(engine, spec, plan, todo, cache_dir, modules)
     import pandas  # noqa: F401  for the table at the end (0.35 s): imported while the first mesh is built
 
     total, done = len(plan.points), done0
@@ -151,8 +148,7 @@ def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, 
     if progress is not None:
         progress("sweep points", done, total)
     points: dict = {}  # future key -> point index
-    geometries = {key: members for key, (_, members) in cads.items()}  # CAD or mesh future key -> points
-    pending = engine.as_completed([f for f, _ in cads.values()])
+    pending = engine.as_completed(cads)  # geometries: CAD or mesh future key -> its points
     try:
         for fut in pending:
             value, finished = fut.result(), {}
@@ -160,7 +156,7 @@ def _execute(engine, spec, plan: Plan, todo: list, cache_dir, record, progress, 
                 finished[points[fut.key]] = _error_row(value.describe()) if isinstance(value, TaskFailure) else value
             elif isinstance(value, TaskFailure):  # the geometry cannot be built or meshed: every point of it fails
                 finished = {i: _error_row(value.describe()) for i in geometries[fut.key]}
-            elif fut.key in cads and value is not None:  # the STEP file: mesh it on whichever worker is free
+            elif isinstance(value, bytes):  # a CAD task's STEP file: mesh it on whichever worker is free
                 mesh = engine.submit(pt.build_mesh, specs[geometries[fut.key][0]], cache_dir, value, priority=10)
                 geometries[mesh.key] = geometries[fut.key]
                 pending.add(mesh)
